@@ -1,8 +1,8 @@
 """``slamnav demo``: simulate the default flight, run every estimator, evaluate, report.
 
 Steps: simulate the ``paper_uav`` scenario (seed 0; ``quick`` cuts it to ``QUICK_DURATION_S``)
-into ``OUT/sim/``; run ``ekf``, ``ekf-rts``, ``batch`` and ``isam2`` through the pipeline into
-``OUT/runs/<name>/``; evaluate the finished runs (``OUT/eval/``: table and plots); write
+into ``OUT/sim/``; run every estimator (``ekf``, ``ekf-rts``, ``batch``, ``isam2``, ``fixed-lag``)
+through the pipeline into ``OUT/runs/<name>/`` (each with its own ``run.rrd``, INTERFACES.md); evaluate the finished runs (``OUT/eval/``: table and plots); write
 ``OUT/report.md`` (table, plots, the status of every estimator) and ``OUT/demo.rrd`` (one rerun
 recording with the truth and every run). An estimator that is not built in this version is
 listed as "not built yet" — never with numbers; one that fails is listed with its error.
@@ -21,7 +21,7 @@ from .progress import NULL_PROGRESS
 log_ = logging.getLogger(__name__)
 
 DEMO_SCENARIO = "paper_uav"
-DEMO_ESTIMATORS = ("ekf", "ekf-rts", "batch", "isam2")
+DEMO_ESTIMATORS = ("ekf", "ekf-rts", "batch", "isam2", "fixed-lag")
 DEMO_SEED = 0
 #: flight length of ``--quick`` (s)
 QUICK_DURATION_S = 60.0
@@ -82,7 +82,8 @@ def run_demo(out_dir: Path, progress=NULL_PROGRESS, *, quick: bool = False,
             t0 = time.perf_counter()
             d = out_dir / "runs" / name
             try:
-                s = run_log_to_dir(log, name, d, cfg, log_path=log_path, progress=progress)
+                s = run_log_to_dir(log, name, d, cfg, log_path=log_path, progress=progress,
+                                   rerun_path=d / "run.rrd")
             except NotBuiltError:
                 status[name] = STATUS_NOT_BUILT
                 log_.info("%s: not built yet", name)

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from slamnav import pipeline
-from slamnav.demo import STATUS_NOT_BUILT, STATUS_OK, run_demo
+from slamnav.demo import DEMO_ESTIMATORS, STATUS_NOT_BUILT, STATUS_OK, run_demo
 from slamnav.errors import EstimatorError, NotBuiltError
 from slamnav.eval.table import TABLE_ROWS, fmt
 
@@ -96,12 +96,19 @@ def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
                 "/plots/errors/pos/north/ekf", "/map/batch"):
         assert f"\n{ent} rows=" in "\n" + summary, ent
     assert "/world/isam2" not in summary
+    # INTERFACES.md: every run folder of the demo has its own run.rrd with that run in it
+    for name in ("ekf", "batch"):
+        rrd = s.run_dirs[name] / "run.rrd"
+        assert "1 file verified" in _rerun_verify(rrd)
+        own = rc.RrdReader(rrd).store().summary()
+        assert f"\n/world/{name}/path rows=" in "\n" + own and "/world/truth/path" in own
 
 
 @pytest.mark.slow
 def test_full_demo(tmp_path):
     s = run_demo(tmp_path / "demo")
-    assert set(s.status.values()) <= {STATUS_OK, STATUS_NOT_BUILT}
+    assert tuple(s.status) == DEMO_ESTIMATORS  # "run every estimator" (INTERFACES.md)
+    assert set(s.status.values()) == {STATUS_OK}
     _check_report_equals_metrics_json(s)
     assert "1 file verified" in _rerun_verify(s.recording_path)
     # the paper_uav flight ends with a GNSS outage: the outage protocol is in the report
