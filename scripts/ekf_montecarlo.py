@@ -5,8 +5,9 @@ Usage::
 
     .venv/bin/python scripts/ekf_montecarlo.py [--runs 50] [--scenario paper_uav]
         [--estimator ekf] [--states paper25] [--after 30] [--duration S] [--blocks]
+        [--seed0 1000] [--consider-states gyro_misalign] [--set key=value ...]
 
-Each run simulates the scenario with its own seed (new instrument errors, noise, GNSS errors)
+Run i uses seed ``seed0 + i``. Each run simulates the scenario with its own seed (new instrument errors, noise, GNSS errors)
 and runs the estimator on the log without truth. At every covariance epoch the NEES
 ``e^T P^-1 e`` of ``e = [dp_n, dv_n, dtheta_n]`` (estimate minus truth, the project's attitude
 convention) is averaged over the runs; the average of M runs of a consistent 9-state filter lies
@@ -83,16 +84,28 @@ def main() -> None:
     ap.add_argument("--after", type=float, default=30.0, help="convergence time excluded, s")
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--blocks", action="store_true", help="per-block NEES in time windows")
+    ap.add_argument("--seed0", type=int, default=1000, help="seed of the first run")
+    ap.add_argument("--consider-states", default=None,
+                    help="ekf.consider_states (default: the EkfConfig default)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="any other [ekf] field, value parsed as TOML (repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path
     sc = load_scenario(scenario_path(args.scenario))
-    cfg = SlamnavConfig(ekf=EkfConfig(states=args.states))
+    import tomllib
+    over = {"states": args.states}
+    if args.consider_states is not None:
+        over["consider_states"] = args.consider_states
+    for kv in args.set:
+        k, v = kv.split("=", 1)
+        over[k.strip()] = tomllib.loads(f"x = {v}")["x"]
+    cfg = SlamnavConfig(ekf=EkfConfig(**over))
     t0 = time.perf_counter()
     nees, nis = [], []
     blk = {b: [] for b in BLOCKS}
     ct = nt = None
     for s in range(args.runs):
-        ct_s, ne, nt_s, ni, bl = run_one(sc, 1000 + s, cfg, args.estimator, args.duration)
+        ct_s, ne, nt_s, ni, bl = run_one(sc, args.seed0 + s, cfg, args.estimator, args.duration)
         if ct is None:
             ct, nt = ct_s, nt_s
         m = min(ct.size, ne.size)
@@ -114,7 +127,10 @@ def main() -> None:
     in_n = np.mean((an[sel_n] >= lo9) & (an[sel_n] <= hi9))
     in_i = np.mean((bn[sel_i] >= lo6) & (bn[sel_i] <= hi6))
     print(f"scenario {args.scenario}, estimator {args.estimator}, states {args.states}, "
+          f"consider states {cfg.ekf.consider_states!r}, seeds {args.seed0}-{args.seed0 + M - 1}, "
           f"{M} runs, {time.perf_counter() - t0:.0f} s wall")
+    if len(over) > 1:
+        print(f"[ekf] overrides: {over}")
     print(f"{'statistic':10s} {'dof':>4s} {'mean':>8s} {'95% bounds of the M-run mean':>30s} "
           f"{'epochs inside':>14s}")
     print(f"{'NEES nav':10s} {9:4d} {an[sel_n].mean():8.2f} {f'[{lo9:.2f}, {hi9:.2f}]':>30s} "

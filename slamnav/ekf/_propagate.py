@@ -24,12 +24,13 @@ from ..types import G0_STD
 
 @njit(cache=True)
 def _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc, q_att_b,
-              q_vel_b):
+              q_vel_b, cons_code, SRW3, SRF3):
     n = P.shape[0]
+    n_est = n - cons_code.size
     # continuous noise: the diagonal qc plus body-axis velocity and attitude blocks (the
     # consider-noise) rotated to NED with the block-mean attitude
     Qc = np.zeros((n, n))
-    for i in range(n):
+    for i in range(n_est):
         Qc[i, i] = qc[i]
     for i in range(3):
         for j in range(3):
@@ -49,7 +50,7 @@ def _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc
     for i in range(9):
         for j in range(9):
             F[i, j] = Fn[i, j]
-    for s in range(n - 9):
+    for s in range(par_index.size):
         col = 9 + s
         j = par_index[s]
         kind = j // 3
@@ -73,6 +74,24 @@ def _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc
                 else:
                     F[3 + i, col] = M3[i] / T
         F[col, col] = -decay[col]
+    # Schmidt consider states (random constants): error on sensor axis a per signal j
+    for s in range(cons_code.size):
+        col = n_est + s
+        code = cons_code[s]
+        typ = code // 9
+        a = (code // 3) % 3
+        j = code % 3
+        for i in range(3):
+            if typ == 0:
+                F[6 + i, col] = SRW3[i, a, j] / T
+            else:
+                v = SRF3[i, a, j]
+                if j == 2:  # load df = f - (0, 0, -g0)
+                    v += G0_STD * SR[i, a]
+                if typ == 1:
+                    F[6 + i, col] = v / (T * G0_STD)
+                else:
+                    F[3 + i, col] = v / T
     A = F * T
     A2 = A @ A
     Phi = A + 0.5 * A2 + (A2 @ A) / 6.0
@@ -96,7 +115,8 @@ def _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc
 
 @njit(cache=True)
 def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, par_index, decay,
-              qc, sig_idx, out_nav, out_sig, last_wf, cons, c_w, c_gf, c_ae, c_af, tau_c):
+              qc, sig_idx, out_nav, out_sig, last_wf, cons, c_w, c_gf, c_ae, c_af, tau_c,
+              cons_code):
     """Advance samples ``k0 .. k1-1`` (their intervals end at those samples).
 
     ``nav`` (10), ``par`` (18), ``P`` (n,n), ``Phi_seg`` (n,n), ``pc`` (6, previous corrected
@@ -113,7 +133,13 @@ def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, pa
     body gyro axis i gets the attitude variance ``sum_j c_w[i, j] inc_w_j + c_gf[i, j]
     inc_df_j + c_ae[i] inc_p_i``, accelerometer axis i the velocity variance
     ``sum_j c_af[i, j] inc_df_j`` (the ``c`` are variances of the random constants). Returns
-    the number of covariance steps done."""
+    the number of covariance steps done.
+
+    Schmidt consider states (``cons_code``, :func:`slamnav.ekf.consider.build_consider_states`)
+    are the last ``cons_code.size`` rows/columns of ``P``: their columns of F hold the block
+    means of ``R_nb[:, a] w_j`` (gyro misalignment), ``R_nb[:, a] df_j / g0`` (g-dependent drift)
+    in the attitude rows and ``R_nb[:, a] df_j`` (accelerometer misalignment) in the velocity
+    rows; their rows are zero (random constants, no noise)."""
     R = np.empty((3, 3))
     c = np.empty(6)
     SR = np.zeros((3, 3))
@@ -127,6 +153,9 @@ def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, pa
     qv = np.zeros(3)
     sig = np.zeros(9)  # block integrals of the consider signals
     inc = np.zeros(9)
+    have_c = cons_code.size > 0
+    SRW3 = np.zeros((3, 3, 3))  # int R[i, a] w_j dt
+    SRF3 = np.zeros((3, 3, 3))  # int R[i, a] f_j dt
     cnt = 0
     kb = k0
     nsteps = 0
@@ -157,6 +186,16 @@ def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, pa
                 M1[i] += R[i, 2] * f0 * d
                 M2[i] += R[i, 2] * f1 * d
                 M3[i] += R[i, 1] * f0 * d
+            if have_c:
+                for i in range(3):
+                    for a in range(3):
+                        rd = R[i, a] * d
+                        SRW3[i, a, 0] += rd * w0
+                        SRW3[i, a, 1] += rd * w1
+                        SRW3[i, a, 2] += rd * w2
+                        SRF3[i, a, 0] += rd * f0
+                        SRF3[i, a, 1] += rd * f1
+                        SRF3[i, a, 2] += rd * f2
             T += d
             sig[0] += w0 * d
             sig[1] += w1 * d
@@ -184,7 +223,8 @@ def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, pa
                     qa += c_af[i, j] * inc[3 + j]
                 qb[i] = qg
                 qv[i] = qa
-            _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc, qb, qv)
+            _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc, qb, qv,
+                      cons_code, SRW3, SRF3)
             nsteps += 1
             for kk in range(kb, k + 1):
                 for i in range(ns):
@@ -198,6 +238,9 @@ def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, pa
             M3[:] = 0.0
             T = 0.0
             sig[:] = 0.0
+            if have_c:
+                SRW3[:, :, :] = 0.0
+                SRF3[:, :, :] = 0.0
             cnt = 0
         elif k == k1 - 1:
             for kk in range(kb, k + 1):

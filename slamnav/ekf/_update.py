@@ -19,8 +19,12 @@ from ..types import G0_STD
 
 
 @njit(cache=True)
-def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ext, par_index, n):
-    """``(z, H, Rdiag)`` of one fix: 3 rows (position) or 6 (position, velocity)."""
+def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ext, par_index, n,
+             cons_code):
+    """``(z, H, Rdiag)`` of one fix: 3 rows (position) or 6 (position, velocity). ``n`` is the
+    covariance size; its last ``cons_code.size`` columns are the Schmidt consider states (gyro
+    misalignment / g-dependent drift enter the lever-arm velocity like the gyro drift, per unit
+    rate ``w_j`` / load ``df_j / g0``)."""
     m = 6 if use_vel else 3
     z = np.zeros(m)
     H = np.zeros((m, n))
@@ -97,6 +101,20 @@ def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ex
                 continue
             for i in range(3):
                 H[3 + i, 9 + s] -= RL[i, a] * g
+        n_est = n - cons_code.size
+        for s in range(cons_code.size):
+            code = cons_code[s]
+            typ = code // 9
+            a = (code // 3) % 3
+            j = code % 3
+            if typ == 0:
+                g = w_ib[j]
+            elif typ == 1:
+                g = (f_b[j] + (G0_STD if j == 2 else 0.0)) / G0_STD
+            else:
+                continue
+            for i in range(3):
+                H[3 + i, n_est + s] -= RL[i, a] * g
     return z, H, Rd
 
 
@@ -109,17 +127,8 @@ def nis_kernel(P, z, H, Rd):
 
 
 @njit(cache=True)
-def gnss_update(nav, par, P, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ext,
-                par_index, threshold, dx_out, z_out):
-    """One fix: gate (``nis > threshold`` rejects; ``threshold < 0`` accepts always), Joseph
-    update and feedback, all in place. Returns ``(nis, accepted)``; ``z_out[:m]`` receives
-    the innovation, ``dx_out`` the applied correction (added to it)."""
-    n = P.shape[0]
-    z, H, Rd = gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ext,
-                        par_index, n)
-    m = z.size
-    for i in range(m):
-        z_out[i] = z[i]
+def _innovation_cov(P, H, Rd):
+    m = H.shape[0]
     PHt = P @ H.T
     S = H @ PHt
     for i in range(m):
@@ -129,12 +138,26 @@ def gnss_update(nav, par, P, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib,
             s = 0.5 * (S[i, j] + S[j, i])
             S[i, j] = s
             S[j, i] = s
-    Sinv_z = np.linalg.solve(S, z)
-    nis = z @ Sinv_z
-    if threshold >= 0.0 and nis > threshold:
-        return nis, False
+    return PHt, S
+
+
+@njit(cache=True)
+def _schmidt_joseph(P, PHt, S, H, Rd, z, n_est):
+    """Schmidt-Kalman update in Joseph form, in place; returns the correction ``dx`` (n).
+
+    The gain ``K = P H^T S^-1`` has its rows of the consider states (indices ``>= n_est``)
+    zeroed: they are never estimated, so their covariance block ``P_cc`` is left exactly as it
+    was, while the cross block ``P_xc`` is updated with the estimated states' gain. The Joseph
+    form ``(I - K H) P (I - K H)^T + K R K^T`` is the covariance of any gain, the suboptimal
+    Schmidt gain included."""
+    n = P.shape[0]
+    m = z.size
     K = np.linalg.solve(S, PHt.T).T
+    for i in range(n_est, n):
+        for j in range(m):
+            K[i, j] = 0.0
     dx = K @ z
+    Pc = P[n_est:, n_est:].copy()
     IKH = -K @ H
     for i in range(n):
         IKH[i, i] += 1.0
@@ -146,6 +169,39 @@ def gnss_update(nav, par, P, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib,
     for i in range(n):
         for j in range(n):
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    for i in range(n_est, n):  # exactly unchanged (not only to rounding)
+        for j in range(n_est, n):
+            P[i, j] = Pc[i - n_est, j - n_est]
+    return dx
+
+
+@njit(cache=True)
+def schmidt_update(P, H, Rd, z, n_est):
+    """Linear Schmidt-Kalman update of ``P`` (in place) with ``z`` (m), ``H`` (m, n), diagonal
+    ``Rd`` (m); states ``>= n_est`` are consider states. Returns ``(dx, nis)``."""
+    PHt, S = _innovation_cov(P, H, Rd)
+    nis = z @ np.linalg.solve(S, z)
+    return _schmidt_joseph(P, PHt, S, H, Rd, z, n_est), nis
+
+
+@njit(cache=True)
+def gnss_update(nav, par, P, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ext,
+                par_index, threshold, dx_out, z_out, cons_code):
+    """One fix: gate (``nis > threshold`` rejects; ``threshold < 0`` accepts always), Schmidt
+    (consider states ``cons_code``, the last rows of ``P``) Joseph update and feedback of the
+    estimated states, all in place. Returns ``(nis, accepted)``; ``z_out[:m]`` receives the
+    innovation, ``dx_out`` the applied correction (added to it; zero for consider states)."""
+    n = P.shape[0]
+    z, H, Rd = gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ext,
+                        par_index, n, cons_code)
+    m = z.size
+    for i in range(m):
+        z_out[i] = z[i]
+    PHt, S = _innovation_cov(P, H, Rd)
+    nis = z @ np.linalg.solve(S, z)
+    if threshold >= 0.0 and nis > threshold:
+        return nis, False
+    dx = _schmidt_joseph(P, PHt, S, H, Rd, z, n - cons_code.size)
     # closed-loop feedback
     r_m, r_n = radii_s(nav[0])
     h = nav[2]

@@ -53,6 +53,12 @@ class EkfConfig:
     #: largest covariance inflation factor applied at one engagement
     eps_max_inflation: float = 100.0
     # ---- instrument-error model (beyond the log's ImuNoiseSpec)
+    #: in-run bias instability driving the gyro / accelerometer bias states (1-sigma of the
+    #: Gauss-Markov part, deg/h, mg; with the log's bias_corr_time_s); the states' prior stays
+    #: the noise spec's bias sigma (turn-on + in-run). Negative: the spec's bias sigma (the
+    #: bias is then one Gauss-Markov process of that sigma); see docs/ekf.md
+    gyro_bias_instability_dph: float = -1.0
+    accel_bias_instability_mg: float = -1.0
     #: random-walk time constant of scale factors / misalignments / g-dependent drifts, s
     instrument_rw_time_s: float = 3600.0
     #: initial 1-sigma of the scale factors when the noise spec gives 0, ppm
@@ -75,6 +81,13 @@ class EkfConfig:
     consider_accel_misalign: bool = True
     #: consider-noise for the scale factors of axes the layout does not estimate
     consider_scale: bool = True
+    #: Schmidt consider *states*: unestimated random constants carried in the covariance (their
+    #: coupling propagated through F and H, never updated, never fed back), kinds joined by
+    #: "+": "gyro_misalign" (6 non-orthogonality terms), "gyro_gdep" (the g-dependent drifts no
+    #: state holds), "accel_misalign" (the misalignments no state holds); "" = none (all
+    #: unestimated terms then use the consider-noise). A kind carried as states drops out of
+    #: the consider-noise. See docs/ekf.md
+    consider_states: str = "gyro_misalign"
     #: memory of the consider-noise: leak time constant of the swept-signal integrals (swept
     #: angle, load x time); longer than one manoeuvre (see docs/ekf.md), s
     consider_window_s: float = 60.0
@@ -118,9 +131,12 @@ class EkfConfig:
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 bad(k, f"must be a finite number >= 0, got {v}")
-        for k in ("gyro_misalign_sigma_mrad", "gyro_aniso_sigma_dph_per_g2"):
+        for k in ("gyro_misalign_sigma_mrad", "gyro_aniso_sigma_dph_per_g2",
+                  "gyro_bias_instability_dph", "accel_bias_instability_mg"):
             if not math.isfinite(getattr(self, k)):
                 bad(k, "must be finite")
+        from .consider import parse_consider_states
+        parse_consider_states(self.consider_states)
         if self.rate_integration not in RATE_INTEGRATION:
             bad("rate_integration", f"must be one of {RATE_INTEGRATION}")
         if self.init_mode not in INIT_MODES:

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from .config import EkfConfig
 
@@ -69,21 +70,77 @@ def _sigma(value: float, default: float, scale: float) -> float:
     return default if value < 0 else value * scale
 
 
-def build_consider(cfg: EkfConfig, noise: ImuNoiseSpec, par_index) -> ConsiderNoise:
-    """The consider-noise for the instrument parameters not in ``par_index`` (indices into the
-    18 parameters of :mod:`slamnav.ins._kernels`)."""
-    est = set(int(i) for i in par_index)
-    tau = float(cfg.consider_window_s)
+#: consider-state kinds (``ekf.consider_states``) -> type code of the compiled kernels:
+#: 0 gyro axis a per body rate w_j (rad / rad), 1 gyro axis a per load df_j / g0 (rad/s),
+#: 2 accelerometer axis a per load df_j (unitless)
+CONSIDER_KINDS = {"gyro_misalign": 0, "gyro_gdep": 1, "accel_misalign": 2}
+
+
+def parse_consider_states(spec: str) -> tuple[str, ...]:
+    """``"gyro_misalign+accel_misalign"`` -> names; ``""`` -> none (ConfigError if unknown)."""
+    names = tuple(s.strip() for s in spec.split("+") if s.strip())
+    for nm in names:
+        if nm not in CONSIDER_KINDS:
+            raise ConfigError(f"unknown consider-state kind {nm!r} (known: "
+                              f"{', '.join(CONSIDER_KINDS)})", key="ekf.consider_states")
+    return names
+
+
+def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
     sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     s_mis = _sigma(cfg.gyro_misalign_sigma_mrad, min(3.0 * sg, 0.5e-3), 1e-3)
     s_gd = (cfg.gyro_gdep_sigma_dph_per_g * DPH if cfg.gyro_gdep_sigma_dph_per_g
             else noise.gyro_bias_sigma)
+    return sg, sa, s_mis, s_gd
+
+
+def build_consider_states(cfg: EkfConfig, noise: ImuNoiseSpec, par_index):
+    """Schmidt consider *states* of ``cfg.consider_states``: random constants carried in the
+    covariance (never estimated, never fed back). Returns ``(code, sigma0)``: ``code[s] =
+    9 type + 3 a + j`` (types of :data:`CONSIDER_KINDS`: the error on sensor axis ``a`` per
+    unit of signal component ``j``, body FRD) and the prior 1-sigma of each, from what the
+    filter is told (the same magnitudes as the consider-noise)."""
+    est = set(int(i) for i in par_index)
+    sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
+    s_am = cfg.accel_misalign_sigma_mrad * 1e-3
+    code, sig = [], []
+    for nm in parse_consider_states(cfg.consider_states):
+        typ = CONSIDER_KINDS[nm]
+        for a in range(3):
+            for j in range(3):
+                if typ == 0 and a != j and s_mis > 0:
+                    code.append(9 * typ + 3 * a + j)
+                    sig.append(s_mis)
+                elif typ == 1 and not (a == j and 15 + a in est) and s_gd > 0:
+                    code.append(9 * typ + 3 * a + j)
+                    sig.append(s_gd)  # rad/s per g (signal df / g0)
+                elif (typ == 2 and a != j and s_am > 0
+                      and not ((a, j) in _ACCEL_MIS_ESTIMATED and {12, 13, 14} <= est)):
+                    code.append(9 * typ + 3 * a + j)
+                    sig.append(s_am)
+    return np.array(code, dtype=np.int64), np.array(sig, dtype=float)
+
+
+def build_consider(cfg: EkfConfig, noise: ImuNoiseSpec, par_index) -> ConsiderNoise:
+    """The consider-noise for the instrument parameters not in ``par_index`` (indices into the
+    18 parameters of :mod:`slamnav.ins._kernels`) and not carried as consider states
+    (``cfg.consider_states``)."""
+    est = set(int(i) for i in par_index)
+    kinds = set(parse_consider_states(cfg.consider_states))
+    tau = float(cfg.consider_window_s)
+    sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
     s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH)
     s_am = cfg.accel_misalign_sigma_mrad * 1e-3
     c_w = np.full((3, 3), s_mis ** 2)
+    if "gyro_misalign" in kinds:  # the diagonal (scale factors) stays consider-noise
+        c_w[~np.eye(3, dtype=bool)] = 0.0
     c_gf = np.full((3, 3), (s_gd / G0_STD) ** 2 if cfg.consider_gyro_gdep else 0.0)
     c_af = np.full((3, 3), s_am ** 2 if cfg.consider_accel_misalign else 0.0)
+    if "gyro_gdep" in kinds:
+        c_gf[:] = 0.0
+    if "accel_misalign" in kinds:  # the diagonal (scale factors) stays consider-noise
+        c_af[~np.eye(3, dtype=bool)] = 0.0
     c_ae = np.full(3, (s_ae / G0_STD ** 2) ** 2)
     for i in range(3):
         c_w[i, i] = 0.0 if (3 + i in est or not cfg.consider_scale) else sg ** 2

@@ -162,7 +162,7 @@ def _smoothed(t, fwd: ForwardResult, layout: StateLayout, cfg, label: str) -> Tr
     vel = nav[:, 3:6] - err[:, 3:6]
     q = quat_mul(rotvec_to_quat(-err[:, 6:9]), nav[:, 6:10])
     par_rows = fwd.par_hist[np.searchsorted(fwd.par_k, ks, side="right") - 1].copy()
-    par_rows[:, layout.par_index] += err[:, 9:]
+    par_rows[:, layout.par_index] += err[:, 9:layout.n]  # consider states are not estimates
     var_ep = np.diagonal(P_s, axis1=1, axis2=2)[:, fwd.sig_idx]
     var = np.column_stack([np.interp(t[ks], tk, var_ep[:, i]) for i in range(var_ep.shape[1])])
     sig = np.sqrt(np.maximum(var, 0.0))

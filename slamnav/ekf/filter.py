@@ -106,12 +106,13 @@ def inflate(P: np.ndarray, rho: float) -> None:
 
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
                 cfg: EkfConfig, lever_arm_b, progress: Progress) -> ForwardResult:
-    n = layout.n
+    n = layout.n_total  # estimated states + Schmidt consider states
     N = t.size
     k0 = align.k0
     nav = np.concatenate([align.lla, align.v_n, dcm_to_quat(align.R_nb)])
     par = np.zeros(18)
-    P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2]))
+    P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2,
+                                layout.consider_sigma0 ** 2]))
     sig_idx = [i for i in range(9)]
     for b in ("gyro_bias", "accel_bias"):
         if layout.has(b):
@@ -176,7 +177,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 counters["cov_steps"] += _propagate.propagate(
                     nav, par, P, Phi_seg, pc, dth, dvel, dt, kprev + 1, b + 1, n_cov, gap_dt,
                     layout.par_index, layout.decay, layout.qc, sig_idx, out_nav, out_sig, last_wf,
-                    cons, cn.c_w, cn.c_gf, cn.c_ae, cn.c_af, cn.tau)
+                    cons, cn.c_w, cn.c_gf, cn.c_ae, cn.c_af, cn.tau, layout.consider_code)
                 task.advance(float(b - kprev))
             kprev = b
             P_minus[e] = P
@@ -201,7 +202,8 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 zbuf[:] = np.nan
                 nis, accept = _update.gnss_update(
                     nav, par, P, fix_lla[j], fix_vel[j], psig, vsig, has_v, lever, last_wf[0:3],
-                    last_wf[3:6], max(tg - t[b], 0.0), layout.par_index, thr, dx_ep, zbuf)
+                    last_wf[3:6], max(tg - t[b], 0.0), layout.par_index, thr, dx_ep, zbuf,
+                    layout.consider_code)
                 if not accept:
                     consec_rej += 1
                     counters["gnss_rejected"] += 1

@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError
-from ..types import ImuNoiseSpec
+from ..types import G0_STD, ImuNoiseSpec
 from .config import EkfConfig
-from .consider import ConsiderNoise, build_consider
+from .consider import ConsiderNoise, build_consider, build_consider_states
 
 #: block name -> (first parameter index in the 18-vector, size)
 INSTRUMENT_BLOCKS = {
@@ -59,6 +59,7 @@ PRESET_BLOCKS = {
     "kfgins21": ("gyro_bias", "accel_bias", "gyro_scale", "accel_scale"),
 }
 
+DPH = math.pi / 180.0 / 3600.0
 NAV_BLOCKS = (("pos", 3), ("vel", 3), ("att", 3))
 
 
@@ -73,10 +74,24 @@ class StateLayout:
     sigma0: np.ndarray  #: (n,) initial 1-sigma of the instrument states (nav entries unused)
     n_noise: int  #: number of independent noise inputs
     consider: ConsiderNoise = field(default_factory=ConsiderNoise.off)  #: unmodelled terms
+    #: (k,) Schmidt consider states carried after the n estimated ones (codes of
+    #: :func:`slamnav.ekf.consider.build_consider_states`) and their prior 1-sigmas
+    consider_code: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    consider_sigma0: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n(self) -> int:
+        """Number of estimated states."""
         return int(sum(s for _, s in self.blocks))
+
+    @property
+    def n_consider(self) -> int:
+        return int(self.consider_code.size)
+
+    @property
+    def n_total(self) -> int:
+        """Size of the covariance: estimated + consider states."""
+        return self.n + self.n_consider
 
     def slice(self, name: str) -> slice:
         i = 0
@@ -111,6 +126,14 @@ def parse_blocks(states: str) -> tuple[str, ...]:
     return names
 
 
+def _inrun(value: float, unit: float, sigma: float) -> float:
+    """Ratio of the in-run instability (``value`` in ``unit``; negative: ``sigma``) to the
+    spec's bias sigma: scales the spec's driving-noise density."""
+    if value < 0 or sigma <= 0:
+        return 1.0
+    return value * unit / sigma
+
+
 def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
     """The state layout of ``cfg.states`` with the stochastic model of ``noise``."""
     names = parse_blocks(cfg.states)
@@ -139,11 +162,13 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
         if nm == "gyro_bias":
             sigma0[sl] = noise.gyro_bias_sigma
             decay[sl] = 1.0 / tau if gm else 0.0
-            qc[sl] = noise.gyro_bias_rw ** 2
+            qc[sl] = (noise.gyro_bias_rw * _inrun(cfg.gyro_bias_instability_dph, DPH,
+                                                  noise.gyro_bias_sigma)) ** 2
         elif nm == "accel_bias":
             sigma0[sl] = noise.accel_bias_sigma
             decay[sl] = 1.0 / tau if gm else 0.0
-            qc[sl] = noise.accel_bias_rw ** 2
+            qc[sl] = (noise.accel_bias_rw * _inrun(cfg.accel_bias_instability_mg, 1e-3 * G0_STD,
+                                                   noise.accel_bias_sigma)) ** 2
         else:
             sig = {"gyro_scale": sg, "gyro_scale_vertical": sg, "accel_scale": sa,
                    "accel_misalign": sm, "gyro_gdep": sgd, "gyro_gdep_vertical": sgd}[nm]
@@ -155,5 +180,6 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
         i += s
     sigma0 = np.maximum(sigma0, 1e-12)
     par_index = np.array(par_index, dtype=np.int64)
+    code, sig_c = build_consider_states(cfg, noise, par_index)
     return StateLayout(blocks, par_index, decay, qc, sigma0, n_noise,
-                       build_consider(cfg, noise, par_index))
+                       build_consider(cfg, noise, par_index), code, sig_c)

@@ -22,8 +22,10 @@ DPH = math.pi / 180.0 / 3600.0
 
 
 def test_paper25_considers_exactly_the_unestimated_terms():
+    """With consider_states = "" every unestimated term is consider-noise."""
     noise = preset("tactical")
-    lay = build_layout(EkfConfig(), noise)
+    lay = build_layout(EkfConfig(consider_states=""), noise)
+    assert lay.n_consider == 0 and lay.n_total == lay.n == 25
     c = lay.consider
     off = ~np.eye(3, dtype=bool)
     # gyro misalignment: all six, 3 x 150 ppm = 0.45 mrad; scale factors are states
@@ -40,6 +42,29 @@ def test_paper25_considers_exactly_the_unestimated_terms():
     np.testing.assert_allclose(c.c_af, expect)
 
 
+def test_default_carries_gyro_misalignment_as_schmidt_states():
+    """Default paper25: 25 estimated states + the 6 gyro non-orthogonality terms as consider
+    states (prior 0.45 mrad = 3 x 150 ppm), which then leave the consider-noise."""
+    noise = preset("tactical")
+    lay = build_layout(EkfConfig(), noise)
+    assert lay.n == 25 and lay.n_noise == 21 and lay.n_consider == 6 and lay.n_total == 31
+    # codes 9 type + 3 a + j: type 0, every (a, j) with a != j
+    assert sorted(lay.consider_code.tolist()) == [1, 2, 3, 5, 6, 7]
+    np.testing.assert_allclose(lay.consider_sigma0, 0.45e-3)
+    assert np.all(lay.consider.c_w == 0.0)
+    ref = build_layout(EkfConfig(consider_states=""), noise).consider
+    np.testing.assert_array_equal(lay.consider.c_gf, ref.c_gf)
+    np.testing.assert_array_equal(lay.consider.c_af, ref.c_af)
+    # all three kinds: g-dependent (8 unestimated in paper25) and the 3 unlisted accel ones
+    lay = build_layout(EkfConfig(consider_states="gyro_misalign+gyro_gdep+accel_misalign"), noise)
+    assert lay.n_consider == 6 + 8 + 3
+    assert 9 + 3 * 2 + 2 not in lay.consider_code  # the vertical gyro's axial term is a state
+    assert sorted(c for c in lay.consider_code if c >= 18) == [19, 20, 23]
+    assert not lay.consider.c_gf.any() and not (lay.consider.c_af * ~np.eye(3, dtype=bool)).any()
+    with pytest.raises(ConfigError, match="consider_states"):
+        EkfConfig(consider_states="gyro_bogus")
+
+
 def test_other_layouts_and_switches():
     noise = preset("tactical")
     c = build_layout(EkfConfig(states="ins15"), noise).consider
@@ -49,7 +74,8 @@ def test_other_layouts_and_switches():
     c = build_layout(EkfConfig(states="paper25a"), noise).consider
     assert np.all(np.diag(c.c_gf) == 0.0) and c.c_gf[0, 1] > 0  # g-dependent triad estimated
     assert c.c_w[2, 2] == 0.0 and c.c_w[0, 0] == pytest.approx(150e-6 ** 2)
-    cfg = EkfConfig(states="ins15", gyro_misalign_sigma_mrad=0.0, consider_gyro_gdep=False,
+    cfg = EkfConfig(states="ins15", gyro_misalign_sigma_mrad=0.0, consider_states="",
+                    consider_gyro_gdep=False,
                     consider_accel_misalign=False, consider_scale=False,
                     gyro_aniso_sigma_dph_per_g2=0.0)
     c = build_consider(cfg, noise, build_layout(cfg, noise).par_index)
@@ -74,7 +100,8 @@ def _run(rates, T_each, cons, P, c: ConsiderNoise):
         _propagate.propagate(nav, np.zeros(18), P, np.eye(lay.n), np.zeros(6), dth, dvel, dt, 1,
                              N + 1, 10, 1.0, lay.par_index, np.zeros(lay.n), np.zeros(lay.n),
                              np.arange(9), np.zeros((N + 1, 10)), np.zeros((N + 1, 9)),
-                             np.zeros(6), cons, c.c_w, c.c_gf, c.c_ae, c.c_af, c.tau)
+                             np.zeros(6), cons, c.c_w, c.c_gf, c.c_ae, c.c_af, c.tau,
+                             np.zeros(0, dtype=np.int64))
         out.append(P[6:9, 6:9].copy())
     return out
 

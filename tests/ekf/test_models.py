@@ -20,6 +20,8 @@ from slamnav.imu_presets import preset
 from slamnav.ins import _kernels
 from slamnav.ins.error_model import instrument_coupling, nav_F_ned
 
+NO_CONSIDER = np.zeros(0, dtype=np.int64)  # kernels called on the estimated states only
+
 
 @pytest.mark.parametrize("states,n,n_noise", [("paper25", 25, 21), ("paper25a", 25, 21),
                                               ("ins15", 15, 12), ("kfgins21", 21, 18),
@@ -103,7 +105,7 @@ def test_propagation_kernel_matches_matrix_exponential():
     n = _propagate.propagate(nav, np.zeros(18), P, Phi_seg, np.zeros(6), dth, dvel, dt, 1, N + 1,
                              N, 1.0, lay.par_index, lay.decay, lay.qc, np.arange(9), out_nav,
                              out_sig, np.zeros(6), np.zeros(9), np.zeros((3, 3)), np.zeros((3, 3)),
-                             np.zeros(3), np.zeros((3, 3)), 12.0)
+                             np.zeros(3), np.zeros((3, 3)), 12.0, NO_CONSIDER)
     assert n == 1
     mid = out_nav[N // 2]
     Rm = frames.quat_to_dcm(mid[6:10])
@@ -221,7 +223,7 @@ def test_compiled_update_matches_reference_models(rng):
     vfix = v + np.array([0.1, 0.2, -0.1])
     psig, vsig = np.array([1.0, 1.5, 2.0]), np.array([0.1, 0.1, 0.2])
     z, H, Rd = _update.gnss_zhr(nav, fix, vfix, psig, vsig, True, arm, w_ib, f_b, 0.003,
-                                lay.par_index, lay.n)
+                                lay.par_index, lay.n, NO_CONSIDER)
     w_in = geo.earth_rate_n(lla[0]) + geo.transport_rate_n(lla[0], lla[2], v)
     zp, Hp, Rp = gnss_position(lla, v, R, arm, fix, psig, 0.003, lay.n)
     zv, Hv, Rv = gnss_velocity(v, R, w_ib - R.T @ w_in, arm, vfix, vsig, lay, omega_ib_b=w_ib, f_b=f_b)
@@ -233,7 +235,7 @@ def test_compiled_update_matches_reference_models(rng):
     dx_ref, P_ref, nis_ref, _ = joseph_update(P, H, np.diag(Rd), z)
     P1, par, nav1, dxo, zo = P.copy(), np.zeros(18), nav.copy(), np.zeros(lay.n), np.zeros(6)
     nis, ok = _update.gnss_update(nav1, par, P1, fix, vfix, psig, vsig, True, arm, w_ib, f_b, 0.003,
-                                  lay.par_index, -1.0, dxo, zo)
+                                  lay.par_index, -1.0, dxo, zo, NO_CONSIDER)
     assert ok and nis == pytest.approx(nis_ref, rel=1e-9)
     np.testing.assert_allclose(P1, P_ref, rtol=1e-8, atol=1e-14)
     np.testing.assert_allclose(dxo, dx_ref, rtol=1e-8, atol=1e-14)
@@ -244,5 +246,6 @@ def test_compiled_update_matches_reference_models(rng):
     # the gate: a threshold below the NIS rejects and leaves everything untouched
     P3, nav3 = P.copy(), nav.copy()
     nis3, ok3 = _update.gnss_update(nav3, np.zeros(18), P3, fix, vfix, psig, vsig, True, arm, w_ib,
-                                    f_b, 0.003, lay.par_index, 0.5 * nis_ref, np.zeros(lay.n), zo)
+                                    f_b, 0.003, lay.par_index, 0.5 * nis_ref, np.zeros(lay.n), zo,
+                                    NO_CONSIDER)
     assert not ok3 and np.array_equal(P3, P) and np.array_equal(nav3, nav)
