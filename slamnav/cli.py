@@ -159,6 +159,14 @@ def demo(out: Path = typer.Option(Path("demo_out"), "--out", help="Output folder
     """Simulate the default flight, run every estimator, evaluate, write report + demo.rrd."""
     s = _need("slamnav.demo", "the full demo").run_demo(out, _progress(), quick=quick)
     typer.echo(s.table_text)
+    m = s.mapping
+    if m is not None and "batch" in m.run_dirs:
+        mb, mn = m.metrics.get("batch", {}), m.metrics.get("batch_no_landmarks", {})
+        typer.echo(f"mapping:   {mb.get('map_matched')} landmarks, map RMSE "
+                   f"{mb.get('map_rmse_m', float('nan')):.2f} m; yaw RMSE "
+                   f"{mb.get('yaw_rmse_deg', float('nan')):.3f} deg with landmarks, "
+                   f"{mn.get('yaw_rmse_deg', float('nan')):.3f} deg without "
+                   f"({m.run_dirs['batch'] / 'map.ply'})")
     typer.echo(f"report:    {s.report_path}")
     typer.echo(f"recording: {s.recording_path}  (open with: slamnav view {s.recording_path})")
 

@@ -2,7 +2,9 @@
 
 Steps: simulate the ``paper_uav`` scenario (seed 0; ``quick`` cuts it to ``QUICK_DURATION_S``)
 into ``OUT/sim/``; run every estimator (``ekf``, ``ekf-rts``, ``batch``, ``isam2``, ``fixed-lag``)
-through the pipeline into ``OUT/runs/<name>/`` (each with its own ``run.rrd``, INTERFACES.md); evaluate the finished runs (``OUT/eval/``: table and plots); write
+through the pipeline into ``OUT/runs/<name>/`` (each with its own ``run.rrd``, INTERFACES.md); fly the short
+``demo_mapping`` survey and smooth it with and without landmarks (``OUT/mapping/``,
+:mod:`slamnav.demo_mapping`: ``paper_uav`` has no landmarks); evaluate the finished runs (``OUT/eval/``: table and plots); write
 ``OUT/report.md`` (table, plots, the status of every estimator) and ``OUT/demo.rrd`` (one rerun
 recording with the truth and every run). An estimator that is not built in this version is
 listed as "not built yet" — never with numbers; one that fails is listed with its error.
@@ -42,25 +44,33 @@ class DemoSummary:
     status: dict = field(default_factory=dict)  #: estimator -> "ok" | "not built yet" | "failed: ..."
     metrics: dict = field(default_factory=dict)  #: estimator -> metrics dict (as in metrics.json)
     wall_s: dict = field(default_factory=dict)  #: step -> seconds
+    mapping: object = None  #: :class:`slamnav.demo_mapping.MappingSummary` (None if not run)
 
 
-def simulate_demo_log(out_dir: Path, progress, *, quick: bool):
-    """Simulate the demo scenario into ``out_dir``; returns (log, path of the native log)."""
+def simulate_scenario(scenario: str, seed: int, out_dir: Path, progress, *,
+                      duration_s: float | None = None):
+    """Simulate a shipped scenario into ``out_dir``; returns (log, path of the native log)."""
     try:
         from . import sim
     except ImportError as e:
         raise NotBuiltError(f"the simulator is not built yet ({e})") from None
-    sc = sim.load_scenario(sim.scenario_path(DEMO_SCENARIO))
-    log = sim.simulate(sc, seed=DEMO_SEED, duration_s=QUICK_DURATION_S if quick else None,
-                       progress=progress)
+    sc = sim.load_scenario(sim.scenario_path(scenario))
+    log = sim.simulate(sc, seed=seed, duration_s=duration_s, progress=progress)
     paths = sim.write_simulation(log, out_dir)
     vals = list(paths.values()) if isinstance(paths, dict) else list(paths)
     flight = next((Path(p) for p in vals if Path(p).suffix == ".h5"), Path(out_dir) / "flight.h5")
     return log, flight
 
 
+def simulate_demo_log(out_dir: Path, progress, *, quick: bool):
+    """Simulate the demo scenario into ``out_dir``; returns (log, path of the native log)."""
+    return simulate_scenario(DEMO_SCENARIO, DEMO_SEED, out_dir, progress,
+                             duration_s=QUICK_DURATION_S if quick else None)
+
+
 def run_demo(out_dir: Path, progress=NULL_PROGRESS, *, quick: bool = False,
-             estimators: tuple[str, ...] = DEMO_ESTIMATORS, config=None) -> DemoSummary:
+             estimators: tuple[str, ...] = DEMO_ESTIMATORS, config=None,
+             mapping_stage: bool = True) -> DemoSummary:
     """The whole demo (see the module doc). Returns where everything is."""
     from .config import default_config
     from .pipeline import run_log_to_dir
@@ -69,7 +79,7 @@ def run_demo(out_dir: Path, progress=NULL_PROGRESS, *, quick: bool = False,
     cfg = config if config is not None else default_config()
     walls: dict[str, float] = {}
 
-    with progress.task("demo", total=len(estimators) + 3, unit="step") as step:
+    with progress.task("demo", total=len(estimators) + 4, unit="step") as step:
         t0 = time.perf_counter()
         log, log_path = simulate_demo_log(out_dir / "sim", progress, quick=quick)
         walls["simulate"] = time.perf_counter() - t0
@@ -110,17 +120,26 @@ def run_demo(out_dir: Path, progress=NULL_PROGRESS, *, quick: bool = False,
             outage_md = outage_markdown(rep.metrics)
         step.advance(1)
 
+        step.set_postfix("mapping")
+        from .demo_mapping import mapping_markdown, run_mapping_stage
+        mapping = run_mapping_stage(out_dir / "mapping", cfg, progress) if mapping_stage else None
+        if mapping is not None:
+            walls.update(mapping.wall_s)
+        step.advance(1)
+
         t0 = time.perf_counter()
         from .viz.recording import write_recording
         rrd = write_recording(out_dir / "demo.rrd", log, results)
         walls["recording"] = time.perf_counter() - t0
         step.advance(1)
 
-        from .eval.report import write_report
+        from .eval.report import rel_to, write_report
         report = write_report(out_dir / "report.md", log=log, log_path=log_path, status=status,
                               table_markdown=table_md, plots=plots, recording=rrd, walls=walls,
                               quick=quick, scenario=DEMO_SCENARIO, seed=DEMO_SEED,
-                              outage_markdown=outage_md)
+                              outage_markdown=outage_md,
+                              extra_markdown="" if mapping is None else mapping_markdown(
+                                  mapping, lambda p: rel_to(p, out_dir)))
     return DemoSummary(out_dir=out_dir, log_path=log_path, report_path=report, recording_path=rrd,
                        table_text=table_text, plots=tuple(plots), run_dirs=run_dirs,
-                       status=status, metrics=metrics, wall_s=walls)
+                       status=status, metrics=metrics, wall_s=walls, mapping=mapping)

@@ -53,6 +53,27 @@ def _check_report_equals_metrics_json(summary) -> None:
     assert checked >= 10 * len(names)
 
 
+def _check_mapping_stage(s) -> None:
+    """The mapping flight: the map is scored against the simulator's landmark truth, the report
+    shows exactly metrics.json's numbers, and the landmarks carry the attitude."""
+    import open3d as o3d
+    m = s.mapping
+    assert m.status == {"batch": STATUS_OK, "batch_no_landmarks": STATUS_OK}
+    with_lm, without = m.metrics["batch"], m.metrics["batch_no_landmarks"]
+    assert with_lm["map_matched"] >= 100 and with_lm["map_rmse_m"] < 3.0
+    assert "map_rmse_m" not in without
+    # landmark factors make the heading observable on straight legs: far better yaw
+    assert with_lm["yaw_rmse_deg"] < 0.5 * without["yaw_rmse_deg"]
+    d = m.run_dirs["batch"]
+    stored = json.loads((d / "metrics.json").read_text())
+    md = s.report_path.read_text()
+    assert f"| map RMSE [m] | {fmt(stored['map_rmse_m'])} | — |" in md
+    pcd = o3d.io.read_point_cloud(str(d / "map.ply"))
+    n_csv = len((d / "map.csv").read_text().splitlines()) - 1
+    assert len(pcd.points) == n_csv >= with_lm["map_matched"]
+    assert "1 file verified" in _rerun_verify(d / "run.rrd")
+
+
 def _rerun_verify(path: Path) -> str:
     exe = str(Path(sys.executable).with_name("rerun"))
     p = subprocess.run([exe, "rrd", "verify", str(path)], capture_output=True, text=True,
@@ -96,6 +117,7 @@ def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
                 "/plots/errors/pos/north/ekf", "/map/batch"):
         assert f"\n{ent} rows=" in "\n" + summary, ent
     assert "/world/isam2" not in summary
+    _check_mapping_stage(s)
     # INTERFACES.md: every run folder of the demo has its own run.rrd with that run in it
     for name in ("ekf", "batch"):
         rrd = s.run_dirs[name] / "run.rrd"
@@ -109,6 +131,7 @@ def test_full_demo(tmp_path):
     s = run_demo(tmp_path / "demo")
     assert tuple(s.status) == DEMO_ESTIMATORS  # "run every estimator" (INTERFACES.md)
     assert set(s.status.values()) == {STATUS_OK}
+    _check_mapping_stage(s)
     _check_report_equals_metrics_json(s)
     assert "1 file verified" in _rerun_verify(s.recording_path)
     # the paper_uav flight ends with a GNSS outage: the outage protocol is in the report

@@ -12,7 +12,8 @@ from ..io.atomic import write_text_atomic
 from ..types import FlightLog
 
 
-def _rel(p: Path, base: Path) -> str:
+def rel_to(p: Path, base: Path) -> str:
+    """``p`` relative to ``base`` with forward slashes (for links in a report in ``base``)."""
     try:
         return os.path.relpath(Path(p).resolve(), base.resolve()).replace(os.sep, "/")
     except ValueError:
@@ -22,7 +23,9 @@ def _rel(p: Path, base: Path) -> str:
 def write_report(path: Path, *, log: FlightLog, log_path: Path, status: Mapping[str, str],
                  table_markdown: str, plots: list[Path], recording: Path | None,
                  walls: Mapping[str, float], quick: bool, scenario: str, seed: int,
-                 outage_markdown: str = "") -> Path:
+                 outage_markdown: str = "", extra_markdown: str = "") -> Path:
+    """Write the demo report to ``path``; ``extra_markdown`` (e.g. the mapping flight's
+    section) goes after the plots."""
     path = Path(path)
     base = path.parent
     g = log.gnss
@@ -34,7 +37,7 @@ def write_report(path: Path, *, log: FlightLog, log_path: Path, status: Mapping[
         f"{0 if g is None else len(g)} GNSS fixes, "
         f"{sum(len(o) for o in log.landmarks)} landmark detections"
         f"{'' if log.landmarks_truth is None else f' of {len(log.landmarks_truth)} landmarks'}.",
-        f"Native log: `{_rel(log_path, base)}`.",
+        f"Native log: `{rel_to(log_path, base)}`.",
         "",
         "## Estimators",
         "",
@@ -64,10 +67,12 @@ def write_report(path: Path, *, log: FlightLog, log_path: Path, status: Mapping[
         lines += ["", "## Plots", ""]
         for p in plots:
             title = Path(p).stem.replace("_", " ")
-            lines += [f"### {title}", "", f"![{title}]({_rel(p, base)})", ""]
+            lines += [f"### {title}", "", f"![{title}]({rel_to(p, base)})", ""]
+    if extra_markdown:
+        lines += ["", extra_markdown, ""]
     lines += ["", "## Recording", ""]
     if recording is not None:
-        r = _rel(recording, base)
+        r = rel_to(recording, base)
         lines += [f"`{r}` holds the truth, every run, GNSS fixes and outages, landmarks, errors with "
                   f"±3σ and the diagnostics. Open it with `slamnav view {recording}` (on a headless "
                   "machine: `rerun --serve-web FILE`, or copy the file to a machine with a display)."]
