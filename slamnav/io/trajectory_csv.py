@@ -4,13 +4,13 @@ First ten columns ``t,lat_deg,lon_deg,h_m,v_n,v_e,v_d,roll_deg,pitch_deg,yaw_deg
 named extras where the trajectory has them: ``sd_n,sd_e,sd_d`` (m), ``sd_vn,sd_ve,sd_vd`` (m/s),
 ``sd_roll,sd_pitch,sd_yaw`` (deg), ``bg_x,bg_y,bg_z`` (deg/h), ``ba_x,ba_y,ba_z`` (mg) and their
 sigmas ``sd_bg_*``, ``sd_ba_*``. ``t`` is on the log's clock (``t + time_ref_s``). Yaw is written in
-[0, 360). Numbers are written with 17 significant digits, so a write/read round trip is exact to
-float64 apart from the Euler <-> quaternion conversion.
+[0, 360). Numbers are written with 17 significant digits (``"%.17g"``, the bytes ``np.savetxt``
+would write, by the faster :func:`slamnav.io.float_text.format_g17`), so a write/read round
+trip is exact to float64 apart from the Euler <-> quaternion conversion.
 """
 
 from __future__ import annotations
 
-import io
 import math
 import warnings
 from pathlib import Path
@@ -21,6 +21,7 @@ from ..errors import LogFormatError
 from ..frames import euler_to_quat, wrap_pi
 from ..types import G0_STD, Trajectory
 from .atomic import atomic_path
+from .float_text import format_g17
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
                 "yaw_deg")
@@ -61,12 +62,10 @@ def write_trajectory_csv(tr: Trajectory, path: str | Path, time_ref_s: float = 0
     cols, data = trajectory_table(tr, time_ref_s)
     path = Path(path)
     with atomic_path(path) as tmp:
-        with open(tmp, "w", encoding="ascii", newline="\n") as fh:
-            fh.write(",".join(cols) + "\n")
+        with open(tmp, "wb") as fh:
+            fh.write((",".join(cols) + "\n").encode("ascii"))
             for k in range(0, len(data), _CHUNK_ROWS):  # bounded memory for hour-long flights
-                buf = io.StringIO()
-                np.savetxt(buf, data[k:k + _CHUNK_ROWS], delimiter=",", fmt="%.17g")
-                fh.write(buf.getvalue())
+                fh.write(format_g17(data[k:k + _CHUNK_ROWS]))
     return path
 
 
