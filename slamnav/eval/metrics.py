@@ -17,7 +17,9 @@ truth's span):
 - map: ``map_rmse_m``, ``map_h_rmse_m``, ``map_v_rmse_m``, ``map_matched``, ``map_size``,
   ``map_nees_mean`` (3-dof, where the map has covariances);
 - instrument errors: ``gyro_bias_err_dph``, ``accel_bias_err_mg`` (norm of estimated − true
-  constant bias, estimate averaged over the last 10 % of the run) and per axis;
+  bias, constant plus in-run part, estimate averaged over the last 10 % of the run) and per axis;
+  ``gyro_bias_level_err_dph``, ``accel_bias_level_err_mg`` the same against the level-flight
+  effective bias (:func:`level_flight_bias`: what a biases-only model can see);
 - extra trajectories (``smoothed``, ``forward``...): ``<name>/pos_h_rmse_m`` and friends;
 - diagnostics: ``<series>_mean`` for NIS-like series (name containing ``nis``).
 """
@@ -150,25 +152,64 @@ def map_metrics(est: LandmarkMap, truth: LandmarkMap) -> dict[str, float | int]:
     return out
 
 
-def bias_metrics(est: Trajectory, imu_errors_truth) -> dict[str, float]:
-    """Estimated versus true constant IMU biases (boundary units: deg/h, mg)."""
+def level_flight_bias(imu_errors_truth) -> tuple[np.ndarray, np.ndarray] | None:
+    """The constant biases an estimator without scale/misalignment/g-sensitivity states sees in
+    level 1-g flight (``f_b = (0, 0, -g0)``, rates ~0), from the drawn instrument errors (boundary
+    units: deg/h, mg; body FRD): gyro ``b_g + G_g f/g0 = b_g - G_g[:, 2]`` (the anisoelastic
+    products vanish), accelerometer ``b_a + (S_a + M_a) f = b_a - g0 (M_a[:, 2] + S_a,z e_z)``.
+    None when the truth lacks a term."""
+    try:
+        b_g = np.asarray(imu_errors_truth["gyro_bias_dph"], float).reshape(3)
+        G_g = np.asarray(imu_errors_truth["gyro_g_sensitivity_dph_per_g"], float).reshape(3, 3)
+        b_a = np.asarray(imu_errors_truth["accel_bias_mg"], float).reshape(3)
+        M_a = np.asarray(imu_errors_truth["accel_misalignment_mrad"], float).reshape(3, 3) * 1e-3
+        S_a = np.asarray(imu_errors_truth["accel_scale_factor_ppm"], float).reshape(3) * 1e-6
+    except (KeyError, TypeError, ValueError):
+        return None
+    gyro = b_g - G_g[:, 2]
+    accel = b_a - 1e3 * (M_a[:, 2] + np.array([0.0, 0.0, S_a[2]]))
+    return gyro, accel
+
+
+def bias_metrics(est: Trajectory, imu_errors_truth, truth_at: Trajectory | None = None,
+                 idx: np.ndarray | None = None) -> dict[str, float]:
+    """Estimated IMU biases, averaged over the last 10 % of the run, against the truth (boundary
+    units: deg/h, mg; keys in the module doc).
+
+    ``*_bias_err_*``: against the drawn bias itself — the constant part plus, where the truth
+    trajectory carries it (``truth_at``, the truth at the estimate epochs ``idx``), the in-run
+    part at the same epochs. ``*_bias_level_err_*``: against the level-flight effective bias
+    (:func:`level_flight_bias` plus the same in-run part), what a biases-only model can estimate
+    when misalignment, scale-factor and g-sensitivity terms are not separable from the bias."""
     out: dict[str, float] = {}
     if not imu_errors_truth:
         return out
-    n = len(est)
-    tail = slice(max(0, n - max(1, n // 10)), n)
-    for field, key, scale, unit in (("gyro_bias", "gyro_bias_dph", DPH_PER_RADPS, "dph"),
-                                    ("accel_bias", "accel_bias_mg", 1e3 / G0_STD, "mg")):
+    sel = np.arange(len(est)) if idx is None else np.asarray(idx)
+    tail_n = max(1, sel.size // 10)
+    tail_est, tail_truth = sel[-tail_n:], np.arange(sel.size)[-tail_n:]
+    level = level_flight_bias(imu_errors_truth)
+    for j, (field, key, scale, unit) in enumerate((
+            ("gyro_bias", "gyro_bias_dph", DPH_PER_RADPS, "dph"),
+            ("accel_bias", "accel_bias_mg", 1e3 / G0_STD, "mg"))):
         v = getattr(est, field)
-        true = imu_errors_truth.get(key)
-        if v is None or true is None:
+        const = imu_errors_truth.get(key)
+        if v is None or const is None:
             continue
-        true = np.asarray(true, float).reshape(3)
-        e = v[tail].mean(axis=0) * scale - true
+        const = np.asarray(const, float).reshape(3)
+        inrun = np.zeros(3)
+        series = None if truth_at is None else getattr(truth_at, field)
+        if series is not None:
+            inrun = series[tail_truth].mean(axis=0) * scale - const
+        mean_est = v[tail_est].mean(axis=0) * scale
         name = field.replace("_bias", "")
-        out[f"{name}_bias_err_{unit}"] = float(np.linalg.norm(e))
-        for ax, val in zip("xyz", e):
-            out[f"{name}_bias_err_{ax}_{unit}"] = float(val)
+        refs = [("err", const + inrun)]
+        if level is not None:
+            refs.append(("level_err", level[j] + inrun))
+        for tag, ref in refs:
+            e = mean_est - ref
+            out[f"{name}_bias_{tag}_{unit}"] = float(np.linalg.norm(e))
+            for ax, val in zip("xyz", e):
+                out[f"{name}_bias_{tag}_{ax}_{unit}"] = float(val)
     return out
 
 
@@ -205,7 +246,7 @@ def run_metrics(log: FlightLog, result) -> dict[str, float | int | str]:
     if result.landmark_map is not None and log.landmarks_truth is not None \
             and len(result.landmark_map):
         out.update(map_metrics(result.landmark_map, log.landmarks_truth))
-    out.update(bias_metrics(est, log.imu_errors_truth))
+    out.update(bias_metrics(est, log.imu_errors_truth, truth_at, idx))
     for name, tr in result.extra_trajectories.items():
         try:
             e2 = error_metrics(nav_errors(tr, log.truth))

@@ -36,6 +36,8 @@ TABLE_ROWS: tuple[tuple[str, str], ...] = (
     ("map_nees_mean", "map NEES mean (3 dof)"),
     ("gyro_bias_err_dph", "gyro bias error [deg/h]"),
     ("accel_bias_err_mg", "accel bias error [mg]"),
+    ("gyro_bias_level_err_dph", "gyro bias error, level-flight effective [deg/h]"),
+    ("accel_bias_level_err_mg", "accel bias error, level-flight effective [mg]"),
     ("wall_s", "wall time [s]"),
 )
 

@@ -217,3 +217,47 @@ def test_truth_gaps_are_not_bridged(truth):
     # the bracketing truth samples are 19.9 s and 30.1 s: the 101 epochs 20.0 ... 30.0 go
     assert m["n_epochs"] == len(truth) - 101
     assert m["pos_h_rmse_m"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_level_flight_bias_is_what_the_simulated_imu_reads_in_level_flight():
+    """The level-flight effective bias equals the simulator's own measured-minus-ideal output for a
+    level, non-rotating body (f_b = (0, 0, -g0)): the simulator's error model, applied by
+    ``sim.imu_errors.apply``, is the independent reference."""
+    from slamnav import sim
+    from slamnav.eval.metrics import level_flight_bias
+    from slamnav.sim import imu_errors
+    sc = sim.load_scenario(sim.scenario_path("paper_uav"))
+    mag = imu_errors.magnitudes(sc.imu)
+    drawn = imu_errors.draw(mag, np.random.default_rng(7))
+    truth = imu_errors.truth_dict(sc.imu, mag, drawn)
+    f_b = np.array([[0.0, 0.0, -9.80665]])
+    z = np.zeros((1, 3))
+    gyro, accel = imu_errors.apply(z, f_b, drawn, drawn.b_g[None], drawn.b_a[None], z, z)
+    g_dph, a_mg = level_flight_bias(truth)
+    dph = math.pi / 180 / 3600
+    np.testing.assert_allclose(g_dph, gyro[0] / dph, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a_mg, (accel[0] - f_b[0]) / 9.80665e-3, rtol=1e-9, atol=1e-9)
+    # the terms matter: the level-flight bias differs from the constant part by more than 0.1 mg
+    assert np.max(np.abs(a_mg - np.asarray(truth["accel_bias_mg"]))) > 0.1
+
+
+def test_bias_scoring_includes_the_in_run_part_of_the_truth(truth):
+    """A truth trajectory with a drifting bias (constant + in-run): an estimate that follows the
+    total bias scores zero error; one that holds the constant part scores the in-run drift."""
+    n = len(truth)
+    dph = math.pi / 180 / 3600
+    mg = 9.80665e-3
+    const = {"gyro_bias_dph": [1.0, -2.0, 0.5], "accel_bias_mg": [0.3, 0.2, -0.1]}
+    ramp = np.linspace(0.0, 1.0, n)[:, None]
+    g_tot = (np.array(const["gyro_bias_dph"]) + ramp * np.array([0.0, 0.0, 0.4])) * dph
+    a_tot = (np.array(const["accel_bias_mg"]) + ramp * np.array([0.2, 0.0, 0.0])) * mg
+    tr = truth.replace(gyro_bias=g_tot, accel_bias=a_tot)
+    log = synth.make_log(tr, imu_errors_truth=const)
+    m = run_metrics(log, synth.result(tr.replace(label="est")))
+    assert m["gyro_bias_err_dph"] == pytest.approx(0.0, abs=1e-9)
+    assert m["accel_bias_err_mg"] == pytest.approx(0.0, abs=1e-9)
+    held = tr.replace(gyro_bias=np.tile(g_tot[0], (n, 1)), accel_bias=np.tile(a_tot[0], (n, 1)))
+    m2 = run_metrics(log, synth.result(held))
+    tail = ramp[-max(1, n // 10):, 0].mean()
+    assert m2["gyro_bias_err_z_dph"] == pytest.approx(-0.4 * tail, rel=1e-6)
+    assert m2["accel_bias_err_x_mg"] == pytest.approx(-0.2 * tail, rel=1e-6)
