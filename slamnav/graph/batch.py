@@ -119,7 +119,9 @@ def covariance_indices(kf_t: np.ndarray, interval_s: float) -> np.ndarray:
 
 def extract_states(values: gtsam.Values, kf_t: np.ndarray, marg=None, cov_idx=None,
                    report: SolveReport | None = None, graph=None, joint: bool = True) -> KeyframeStates:
-    """States at keyframes and (where ``marg`` is given) their marginal covariances; a failing
+    """States at keyframes and (where ``marg`` is given) their marginal covariances at the
+    ``cov_idx`` keyframes; ``marg`` is a ``gtsam.Marginals`` or a solved ``gtsam.ISAM2`` (same
+    queries; isam2 passes its own Bayes tree instead of eliminating the graph again); a failing
     query switches once to the QR fallback, then skips the keyframe (reported). ``joint``: the
     9x9 pose-velocity joint marginal; otherwise pose and velocity blocks separately (no
     cross-covariance) -- gtsam's joint query is ~70x slower on landmark graphs, whose big root
@@ -141,16 +143,17 @@ def extract_states(values: gtsam.Values, kf_t: np.ndarray, marg=None, cov_idx=No
         ok = np.ones(cov_idx.size, bool)
         switched = False
         for i, k in enumerate(cov_idx):
-            kv = gtsam.KeyVector([X(int(k)), V(int(k))])
+            kv = gtsam.KeyVector([X(int(k)), V(int(k)), B(int(k))])
             for _ in range(2):
                 try:
-                    if joint:
-                        cxv[i] = marg.jointMarginalCovariance(kv).fullMatrix()
+                    if joint:  # one query: [x, v, b] (15x15), as cheap as [x, v] plus b
+                        c = marg.jointMarginalCovariance(kv).fullMatrix()
+                        cxv[i], cb[i] = c[:9, :9], c[9:, 9:]
                     else:
                         cxv[i] = 0.0
                         cxv[i, :6, :6] = marg.marginalCovariance(X(int(k)))
                         cxv[i, 6:, 6:] = marg.marginalCovariance(V(int(k)))
-                    cb[i] = marg.marginalCovariance(B(int(k)))
+                        cb[i] = marg.marginalCovariance(B(int(k)))
                     break
                 except RuntimeError as e:
                     if not is_indeterminant(e) or report is None:

@@ -72,15 +72,20 @@ class GraphConfig:
     isam2_bias_threshold_sigmas: float = 0.5
     isam2_relinearize_skip: int = 10
     #: iSAM2 wildfire threshold of the back-substitution (the online estimate of old states may
-    #: lag by up to this; the final smoothed solution is fully back-substituted)
-    isam2_wildfire_threshold: float = 0.01
+    #: lag by up to this; the final smoothed solution is fully back-substituted). The re-
+    #: eliminated top of the tree (which holds each new keyframe) is always solved; 1.0 stops
+    #: the propagation into untouched old subtrees: 0.3x fewer CPU-seconds in the one-hour
+    #: loop than 0.01 at +0.3 % causal RMS (docs/graph.md)
+    isam2_wildfire_threshold: float = 1.0
     #: forced relinearisation updates at the end of an iSAM2 run (the final smoothed solution)
     isam2_final_relinearizations: int = 3
     #: fixed-lag smoother window length, s, and implementation "incremental" | "batch"
     fixed_lag_s: float = 5.0
     fixed_lag_kind: str = "incremental"
-    #: marginal covariances at keyframes no closer than this (s); 0 = every keyframe
-    covariance_interval_s: float = 0.0
+    #: smoothed marginal covariances (batch, isam2 "smoothed") at keyframes no closer than this
+    #: (s); 0 = every keyframe. Outputs interpolate sigmas between these epochs; 1 s cuts the
+    #: one-hour flight's marginals from 12160 joint queries to 3000
+    covariance_interval_s: float = 1.0
     #: the same when landmarks are in the graph (each query passes the big landmark clique:
     #: ~30 ms), with pose/velocity blocks without cross-covariance
     landmark_covariance_interval_s: float = 1.0

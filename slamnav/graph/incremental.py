@@ -229,13 +229,21 @@ class IncrementalEstimator:
             counters.update(lmb.counters, landmark_factors_dropped_outside_window=lm_dropped)
         lmap = None
         if kind == "isam2":
+            # forced relinearisation steps with a full back-substitution first: the in-loop
+            # wildfire threshold leaves the deltas of old, untouched states stale
+            up = gtsam.ISAM2UpdateParams()
+            up.force_relinearize = True
+            up.forceFullSolve = True
             for _ in range(cfg.isam2_final_relinearizations):
-                solver.s.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), [], None, None, None, True)
+                solver.s.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), up)
             res = solver.s.calculateBestEstimate()
             t_final = time.perf_counter() - wall0 - t_build - t_loop
             values["time_final_relinearizations_s"] = t_final
             rep = bt.SolveReport()
-            marg = bt.marginals(all_graph, res, fac, rep)
+            # the live Bayes tree (linearised within the relinearisation thresholds of ``res``)
+            # answers the marginal queries; extract_states falls back to a QR rebuild at ``res``
+            # if a query finds it indeterminant
+            marg = solver.s
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
             cov_idx = bt.covariance_indices(kf_t, cfg.landmark_covariance_interval_s if with_lm
                                             else cfg.covariance_interval_s)
