@@ -89,6 +89,13 @@ class GraphConfig:
     #: the same when landmarks are in the graph (each query passes the big landmark clique:
     #: ~30 ms), with pose/velocity blocks without cross-covariance
     landmark_covariance_interval_s: float = 1.0
+    #: opt-in: widen the bias random walk where the IMU input changes by what the unmodelled
+    #: scale factors and misalignments move the effective bias (docs/graph.md)
+    unmodelled_imu_errors: bool = False
+    #: their misalignment 1-sigma, mrad; negative: 3 x the spec's scale-factor sigma, at most
+    #: 0.5 mrad (the EKF's rule for its consider-noise)
+    unmodelled_gyro_misalign_mrad: float = -1.0
+    unmodelled_accel_misalign_mrad: float = -1.0
 
     def __post_init__(self):
         def bad(key, msg):
@@ -119,6 +126,9 @@ class GraphConfig:
                 bad(key, f"must be a finite number > 0, got {v!r}")
         if not (math.isfinite(self.integration_sigma) and self.integration_sigma ** 2 >= 1e-7):
             bad("integration_sigma", "must be >= 3.2e-4 (variance >= 1e-7; see docs/graph.md)")
+        for key in ("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad"):
+            if not math.isfinite(getattr(self, key)):
+                bad(key, "must be a finite number (negative: from the IMU spec)")
         if not self.landmark_min_interval_s >= 0:
             bad("landmark_min_interval_s", "must be >= 0")
         if not self.landmark_covariance_interval_s >= 0:

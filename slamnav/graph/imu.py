@@ -18,16 +18,25 @@ from ..types import ImuNoiseSpec
 
 
 def make_params(noise: ImuNoiseSpec, g_n0: np.ndarray, omega_ie_n0: np.ndarray,
-                integration_sigma: float) -> gtsam.PreintegrationCombinedParams:
+                integration_sigma: float, extra_gyro_bias_var: np.ndarray | None = None,
+                extra_accel_bias_var: np.ndarray | None = None) -> gtsam.PreintegrationCombinedParams:
     """Preintegration parameters for one interval. ``g_n0``: gravity vector (m/s^2, in n0,
-    pointing down); ``omega_ie_n0``: Earth rate in n0 (rad/s). Densities are continuous-time."""
+    pointing down); ``omega_ie_n0``: Earth rate in n0 (rad/s). Densities are continuous-time.
+    ``extra_*_bias_var``: per-axis variance densities added to the bias random walk's
+    ((rad/s)^2/s, (m/s^2)^2/s; body FRD), e.g. :func:`unmodelled_bias_var`."""
     p = gtsam.PreintegrationCombinedParams(np.asarray(g_n0, float))
     eye = np.eye(3)
     p.setGyroscopeCovariance(max(noise.gyro_arw, 1e-9) ** 2 * eye)
     p.setAccelerometerCovariance(max(noise.accel_vrw, 1e-9) ** 2 * eye)
     p.setIntegrationCovariance(integration_sigma ** 2 * eye)
-    p.setBiasOmegaCovariance(max(noise.gyro_bias_rw, 1e-12) ** 2 * eye)
-    p.setBiasAccCovariance(max(noise.accel_bias_rw, 1e-12) ** 2 * eye)
+    g_var = np.full(3, max(noise.gyro_bias_rw, 1e-12) ** 2)
+    a_var = np.full(3, max(noise.accel_bias_rw, 1e-12) ** 2)
+    if extra_gyro_bias_var is not None:
+        g_var = g_var + np.asarray(extra_gyro_bias_var, float)
+    if extra_accel_bias_var is not None:
+        a_var = a_var + np.asarray(extra_accel_bias_var, float)
+    p.setBiasOmegaCovariance(np.diag(g_var))
+    p.setBiasAccCovariance(np.diag(a_var))
     p.setOmegaCoriolis(np.asarray(omega_ie_n0, float))
     return p
 
@@ -52,3 +61,39 @@ def imu_factor(k_from: int, k_to: int, pim) -> gtsam.CombinedImuFactor:
 def bias_to_gtsam(gyro_bias_b, accel_bias_b) -> gtsam.imuBias.ConstantBias:
     """gtsam's ConstantBias takes (accelerometer, gyroscope)."""
     return gtsam.imuBias.ConstantBias(np.asarray(accel_bias_b, float), np.asarray(gyro_bias_b, float))
+
+
+def swept_variance(u: np.ndarray, deadband: np.ndarray | None = None) -> np.ndarray:
+    """Variance weights of ``c * du`` for a random constant ``c`` of unit variance, per step and
+    axis, for a signal ``u`` (K, n) sampled at K steps: ``w[k]`` for the change from step k-1 to
+    k. A change that continues the current monotone run ``A`` (same sign) adds
+    ``(A + d)^2 - A^2``, one that reverses it starts a new run and adds ``d^2``; so the weights
+    of any monotone run sum to (its total change)^2, the variance of ``c`` times that change,
+    however finely it is sampled (a sum of ``d^2`` would count a ramp in n steps as 1/n of it).
+    ``w[0] = 0``. ``deadband`` (K-1,) shrinks each change toward zero by that much first (soft
+    threshold: changes within the measurement noise of ``u`` count as none)."""
+    u = np.asarray(u, float)
+    d = np.diff(u, axis=0)
+    if deadband is not None:
+        db = np.asarray(deadband, float)[:, None]
+        d = np.sign(d) * np.maximum(np.abs(d) - db, 0.0)
+    w = np.zeros_like(u)
+    run = np.zeros(u.shape[1])
+    for k in range(d.shape[0]):
+        same = np.sign(d[k]) == np.sign(run)
+        run = np.where(same, run + d[k], d[k])
+        w[k + 1] = np.where(same, run**2 - (run - d[k]) ** 2, d[k] ** 2)
+    return w
+
+
+def unmodelled_bias_var(mean_input: np.ndarray, scale_sigma: float, misalign_sigma: float,
+                        deadband: np.ndarray | None = None) -> np.ndarray:
+    """Variance (K, 3) of the change of the effective bias ``b + (S + M) u`` that unmodelled
+    scale factors ``S`` (diagonal, 1-sigma ``scale_sigma``) and misalignments ``M`` (off-diagonal,
+    1-sigma ``misalign_sigma``, rad) of an instrument cause when its input ``u`` changes:
+    ``mean_input`` (K, 3) is the input (rad/s or m/s^2, body FRD) averaged over each keyframe
+    interval; row k is for the change from interval k-1 to k (row 0 zero). Axis i:
+    ``s^2 w_i + m^2 sum_{j != i} w_j`` with the run-aware weights of :func:`swept_variance`
+    (``deadband`` passed on)."""
+    w = swept_variance(mean_input, deadband)
+    return scale_sigma**2 * w + misalign_sigma**2 * (w.sum(axis=1, keepdims=True) - w)

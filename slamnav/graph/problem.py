@@ -23,13 +23,14 @@ from . import alignment, factors as fb
 from .config import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
                    gnss_in_frame, velocity_near)
-from .imu import bias_to_gtsam, imu_factor, make_params, preintegrate
+from .imu import bias_to_gtsam, imu_factor, make_params, preintegrate, unmodelled_bias_var
 from .keyframes import ImuSegments, select_keyframes, split_imu
 from .tangent import TangentFrame
 
 log_ = logging.getLogger(__name__)
 
 _MAX_DIFF_S = 15.0  # s: position differences older than this give no velocity
+_DEADBAND_SIGMAS = 3.0  # input changes within this many noise sigmas are not counted
 _GRAVITY_REFRESH_M = 100.0  # recompute the gravity vector after moving this far (15 urad)
 
 
@@ -98,6 +99,48 @@ def _initial_attitude(log: FlightLog, g: GnssN0, frame: TangentFrame, t0: float,
     return R_n0n @ R_nb, yaw is not None
 
 
+def misalign_sigma(cfg_mrad: float, scale_sigma: float) -> float:
+    """Misalignment 1-sigma (rad) of the unmodelled-error inflation: the configured mrad, or when
+    negative 3 x the spec's scale-factor sigma, at most 0.5 mrad (the EKF's consider rule)."""
+    return cfg_mrad * 1e-3 if cfg_mrad >= 0 else min(3.0 * scale_sigma, 0.5e-3)
+
+
+def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray,
+                              cfg: GraphConfig) -> tuple[np.ndarray, np.ndarray] | None:
+    """Extra bias random-walk variance densities per keyframe interval ((K-1, 3) gyro
+    (rad/s)^2/s, accel (m/s^2)^2/s), or None when ``cfg.unmodelled_imu_errors`` is off.
+
+    The scale factors and misalignments the graph does not estimate make the effective bias
+    ``b + (S + M) u`` move when the input ``u`` (rate, specific force) changes. The factor of
+    interval k-1 -> k carries the variance of the change between the mean inputs of intervals
+    k-2 and k-1 (known when it is added: causal, one interval late), as a density over its
+    length. Magnitudes: the noise spec's scale sigmas and the misalignment rule above. Changes
+    within 3 sigma of the white noise of the two means (ARW, VRW) are not counted: the noise
+    alone would otherwise widen the random walk everywhere (2x the tactical spec's density)."""
+    if not cfg.unmodelled_imu_errors:
+        return None
+    noise = log.meta.imu_noise
+    imu = log.imu
+    dt = seg.dt[:, None]
+    starts = seg.start[:-1]
+    T = np.add.reduceat(seg.dt, starts)
+    w_mean = np.add.reduceat(imu.gyro[seg.sample] * dt, starts) / T[:, None]
+    f_mean = np.add.reduceat(imu.accel[seg.sample] * dt, starts) / T[:, None]
+    # white noise of the difference of two interval means, 3-sigma: not an input change
+    pair = np.sqrt(1.0 / T[1:] + 1.0 / T[:-1])
+    vg = unmodelled_bias_var(w_mean, noise.gyro_scale_sigma,
+                             misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, noise.gyro_scale_sigma),
+                             _DEADBAND_SIGMAS * noise.gyro_arw * pair)
+    va = unmodelled_bias_var(f_mean, noise.accel_scale_sigma,
+                             misalign_sigma(cfg.unmodelled_accel_misalign_mrad, noise.accel_scale_sigma),
+                             _DEADBAND_SIGMAS * noise.accel_vrw * pair)
+
+    def lagged(v):  # interval k-1 carries the change into interval k-1 (row k-1 of v)
+        return np.vstack([np.zeros((1, 3)), v[:-1]]) / T[:, None]
+
+    return lagged(vg), lagged(va)
+
+
 def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
                   progress_task=None) -> GraphProblem:
     """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values."""
@@ -120,6 +163,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     arm = np.asarray(log.meta.lever_arm_b, float)
     K = kf_t.size
     R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
+    extra = unmodelled_bias_densities(log, seg, kf_t, cfg)
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
 
     has_arm = bool(np.any(arm != 0.0))
@@ -147,9 +191,13 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                 g_at, g_vec = ps[k - 1].copy(), frame.gravity_n0(ps[k - 1])
                 # one parameter object per gravity vector, shared by the intervals that use it
                 params = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
+            p_k = params
+            if extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any()):
+                p_k = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
+                                  extra[0][k - 1], extra[1][k - 1])
             s = slice(seg.start[k - 1], seg.start[k])
             smp = seg.sample[s]
-            pim = preintegrate(params, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
+            pim = preintegrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
             pims.append(pim)
             state = pim.predict(state, zero)
             R, p, v = state.attitude().matrix(), state.position(), state.velocity()
