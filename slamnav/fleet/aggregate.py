@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from functools import reduce
 
 import numpy as np
 
@@ -45,10 +44,6 @@ def mean_chi2_bounds(total_dof, n_runs, probability: float = 0.95) -> tuple[np.n
 
 def _keys(t: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(t, float) * 1e6).astype(np.int64)
-
-
-def _common(ts: list[np.ndarray]) -> np.ndarray:
-    return reduce(np.intersect1d, [_keys(t) for t in ts])
 
 
 def _take(t: np.ndarray, keys: np.ndarray) -> np.ndarray:
@@ -136,55 +131,109 @@ class McConsistency:
         return out
 
 
+class McAccumulator:
+    """Running sums over runs of one estimator, one :class:`RunSeries` at a time, so the
+    client can fold each run in as its task finishes (overlapping the remaining tasks) and
+    never holds all runs in memory. The state is per common epoch: the number of runs, the
+    mean and sum of squared deviations of the errors (Welford's update, numerically stable),
+    and sums of squared errors, squared sigmas, NEES and NIS. Epochs missing from a run are
+    dropped from the sums (only epochs every run has are kept)."""
+
+    _NEES = ("nees", "nees_pos", "nees_vel", "nees_att")
+
+    def __init__(self, estimator: str) -> None:
+        self.estimator = estimator
+        self.n = 0
+        self.t_max = -np.inf  #: latest epoch of any run (the default settling time uses it)
+        self._max_epochs = 0
+        self._keys = np.zeros(0, np.int64)
+        self._s: dict[str, np.ndarray] = {}
+        self._nis_runs = 0
+        self._nkeys = np.zeros(0, np.int64)
+        self._ns: dict[str, np.ndarray] = {}
+
+    def add(self, r: RunSeries) -> None:
+        rk = np.unique(_keys(r.t))
+        self._max_epochs = max(self._max_epochs, rk.size)
+        if r.t.size:
+            self.t_max = max(self.t_max, float(np.max(r.t)))
+        if self.n == 0:
+            self._keys = rk
+            z = np.zeros((rk.size, 9))
+            self._s = {"mean": z, "m2": z.copy(), "sq": z.copy(), "sig2": z.copy(),
+                       **{k: np.zeros(rk.size) for k in self._NEES}}
+        else:
+            keep = np.isin(self._keys, rk, assume_unique=True)
+            if not keep.all():
+                self._keys = self._keys[keep]
+                self._s = {k: v[keep] for k, v in self._s.items()}
+        i = _take(r.t, self._keys)
+        self.n += 1
+        s = self._s
+        e = r.err[i]
+        delta = e - s["mean"]
+        s["mean"] = s["mean"] + delta / self.n
+        s["m2"] = s["m2"] + delta * (e - s["mean"])
+        s["sq"] = s["sq"] + e ** 2
+        s["sig2"] = s["sig2"] + r.sigma[i] ** 2
+        for k in self._NEES:
+            s[k] = s[k] + getattr(r, k)[i]
+        if r.nis_t.size:
+            nk = np.unique(_keys(r.nis_t))
+            if self._nis_runs == 0:
+                self._nkeys = nk
+                self._ns = {"nis": np.zeros(nk.size), "dof": np.zeros(nk.size)}
+            else:
+                keep = np.isin(self._nkeys, nk, assume_unique=True)
+                self._nkeys = self._nkeys[keep]
+                self._ns = {k: v[keep] for k, v in self._ns.items()}
+            j = _take(r.nis_t, self._nkeys)
+            self._nis_runs += 1
+            self._ns["nis"] = self._ns["nis"] + r.nis[j]
+            self._ns["dof"] = self._ns["dof"] + r.nis_dof[j]
+
+    def result(self, *, probability: float = 0.95, settle_s: float = 0.0) -> McConsistency:
+        """The averages (see :func:`aggregate`)."""
+        n, estimator = self.n, self.estimator
+        if n == 0:
+            raise SlamnavError(f"{estimator}: no finished run to aggregate")
+        if self._keys.size == 0:
+            raise SlamnavError(f"{estimator}: the runs share no evaluation epoch")
+        dropped = self._max_epochs - self._keys.size
+        if dropped:
+            log_.info("%s: %d epochs not common to all %d runs were left out", estimator,
+                      dropped, n)
+        s = self._s
+        lo9, hi9 = mean_chi2_bounds(NAV_DOF * n, n, probability)
+        lo3, hi3 = mean_chi2_bounds(BLOCK_DOF * n, n, probability)
+        if self._nis_runs == n:
+            nis_t, anis = self._nkeys / 1e6, self._ns["nis"] / n
+            nlo, nhi = mean_chi2_bounds(self._ns["dof"], n, probability)
+            dof_mean = self._ns["dof"] / n
+        else:
+            if self._nis_runs:
+                log_.info("%s: only %d of %d runs report NIS; NIS left out", estimator,
+                          self._nis_runs, n)
+            nis_t = anis = nlo = nhi = dof_mean = np.zeros(0)
+        return McConsistency(
+            estimator=estimator, n_runs=n, probability=probability, settle_s=float(settle_s),
+            t=self._keys / 1e6, anees=s["nees"] / n,
+            anees_blocks={b: s[f"nees_{b}"] / n for b in ("pos", "vel", "att")},
+            nees_bounds=(float(lo9), float(hi9)), block_bounds=(float(lo3), float(hi3)),
+            err_mean=s["mean"].copy(),
+            err_std=np.sqrt(s["m2"] / (n - 1)) if n > 1 else np.zeros_like(s["mean"]),
+            err_rms=np.sqrt(s["sq"] / n), sigma_rms=np.sqrt(s["sig2"] / n), nis_t=nis_t,
+            anis=anis, nis_lo=np.asarray(nlo, float), nis_hi=np.asarray(nhi, float),
+            nis_dof_mean=dof_mean)
+
+
 def aggregate(estimator: str, runs: list[RunSeries], *, probability: float = 0.95,
               settle_s: float = 0.0) -> McConsistency:
     """Average ``runs`` (one estimator, several seeds) at their common epochs."""
-    if not runs:
-        raise SlamnavError(f"{estimator}: no finished run to aggregate")
-    n = len(runs)
-    keys = _common([r.t for r in runs])
-    if keys.size == 0:
-        raise SlamnavError(f"{estimator}: the runs share no evaluation epoch")
-    dropped = max(r.t.size for r in runs) - keys.size
-    if dropped:
-        log_.info("%s: %d epochs not common to all %d runs were left out", estimator, dropped, n)
-    idx = [_take(r.t, keys) for r in runs]
-    t = keys / 1e6
-
-    def stack(name):
-        return np.stack([getattr(r, name)[i] for r, i in zip(runs, idx)])
-
-    err = stack("err")
-    sig = stack("sigma")
-    nees = stack("nees")
-    blocks = {b: stack(f"nees_{b}").mean(axis=0) for b in ("pos", "vel", "att")}
-    lo9, hi9 = mean_chi2_bounds(NAV_DOF * n, n, probability)
-    lo3, hi3 = mean_chi2_bounds(BLOCK_DOF * n, n, probability)
-
-    nis_runs = [r for r in runs if r.nis_t.size]
-    if len(nis_runs) == n:
-        nkeys = _common([r.nis_t for r in runs])
-        nidx = [_take(r.nis_t, nkeys) for r in runs]
-        nis = np.stack([r.nis[i] for r, i in zip(runs, nidx)])
-        dof = np.stack([r.nis_dof[i] for r, i in zip(runs, nidx)]).astype(float)
-        anis = nis.mean(axis=0)
-        nlo, nhi = mean_chi2_bounds(dof.sum(axis=0), n, probability)
-        nis_t, dof_mean = nkeys / 1e6, dof.mean(axis=0)
-    else:
-        if nis_runs:
-            log_.info("%s: only %d of %d runs report NIS; NIS left out", estimator,
-                      len(nis_runs), n)
-        nis_t = anis = nlo = nhi = dof_mean = np.zeros(0)
-    with np.errstate(invalid="ignore"):
-        sigma_rms = np.sqrt(np.mean(sig ** 2, axis=0))
-    return McConsistency(
-        estimator=estimator, n_runs=n, probability=probability, settle_s=float(settle_s), t=t,
-        anees=nees.mean(axis=0), anees_blocks=blocks, nees_bounds=(float(lo9), float(hi9)),
-        block_bounds=(float(lo3), float(hi3)), err_mean=err.mean(axis=0),
-        err_std=err.std(axis=0, ddof=1) if n > 1 else np.zeros_like(err[0]),
-        err_rms=np.sqrt(np.mean(err ** 2, axis=0)), sigma_rms=sigma_rms, nis_t=nis_t,
-        anis=anis, nis_lo=np.asarray(nlo, float), nis_hi=np.asarray(nhi, float),
-        nis_dof_mean=dof_mean)
+    acc = McAccumulator(estimator)
+    for r in runs:
+        acc.add(r)
+    return acc.result(probability=probability, settle_s=settle_s)
 
 
 def epoch_table(mc: McConsistency) -> tuple[list[str], np.ndarray]:

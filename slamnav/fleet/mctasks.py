@@ -33,23 +33,40 @@ def estimator_complete(est_dir: Path) -> bool:
     return True
 
 
-def _flight(scenario_text: str, scenario_source: str, seed: int, duration_s, run_dir: Path):
-    """The simulated log of this seed: read back if a previous attempt wrote it, else made."""
+def _flight(scenario_text: str, scenario_source: str, seed: int, duration_s, run_dir: Path,
+            phases: dict[str, float]):
+    """The simulated log of this seed: read back if a previous attempt wrote it, else made.
+    Adds the seconds of ``simulate`` and ``write_sim`` (or ``read_sim``) to ``phases``."""
     from ..pipeline import load_log
     from ..sim import simulate, write_simulation
     from ..sim.scenario import loads_scenario
     flight = run_dir / FLIGHT_FILE
+    t0 = time.perf_counter()
     if flight.is_file():
         try:
             log = load_log(flight)
             if log.meta.seed == seed and log.truth is not None:
+                phases["read_sim"] = time.perf_counter() - t0
                 return log, True
         except SlamnavError as e:
             log_.info("%s unreadable (%s): simulating again", flight, e)
     scenario = loads_scenario(scenario_text, source=scenario_source)
+    t0 = time.perf_counter()
     log = simulate(scenario, seed=seed, duration_s=duration_s)
+    t1 = time.perf_counter()
     write_simulation(log, run_dir)
+    phases["simulate"] = t1 - t0
+    phases["write_sim"] = time.perf_counter() - t1
     return log, False
+
+
+_TASKS_IN_PROCESS = 0
+
+
+def _process_start() -> float:
+    """Wall clock (``time.time``) when this worker process was created."""
+    import psutil  # a dependency of distributed
+    return psutil.Process().create_time()
 
 
 def run_seed(scenario_text: str, scenario_source: str, seed: int, duration_s: float | None,
@@ -58,17 +75,24 @@ def run_seed(scenario_text: str, scenario_source: str, seed: int, duration_s: fl
     """Simulate seed ``seed`` and run ``estimators`` on it; see the module docstring.
 
     Returns ``{"sim": {"status", "reason", "wall_s", "reused"},
-    "estimators": {name: {"status", "reason", "wall_s", "skipped", "metrics"}}}``. A
+    "estimators": {name: {"status", "reason", "wall_s", "skipped", "metrics"}},
+    "profile": {...}}`` (``profile``: :func:`_profile`, the seconds of every phase). A
     :class:`SlamnavError` fails only what it concerns (the simulation: every estimator; an
     estimator: its own row); anything else propagates (Dask retries the task; estimators
     already complete are then skipped)."""
+    global _TASKS_IN_PROCESS
+    _TASKS_IN_PROCESS += 1
+    t_wall0, cpu0 = time.time(), time.process_time()
+    phases: dict[str, float] = {}
+    t_imp = time.perf_counter()
     from ..pipeline import run_log_to_dir
+    phases["import"] = time.perf_counter() - t_imp
     rd = Path(run_dir)
     rd.mkdir(parents=True, exist_ok=True)
     out: dict = {"estimators": {}}
     t0 = time.perf_counter()
     try:
-        log, reused = _flight(scenario_text, scenario_source, seed, duration_s, rd)
+        log, reused = _flight(scenario_text, scenario_source, seed, duration_s, rd, phases)
     except SlamnavError as e:
         reason = f"simulation failed: {failure_reason(e)}"
         out["sim"] = {"status": STATUS_FAILED, "reason": reason, "wall_s": None, "reused": False}
@@ -76,6 +100,7 @@ def run_seed(scenario_text: str, scenario_source: str, seed: int, duration_s: fl
             out["estimators"][name] = {"status": STATUS_FAILED, "reason": reason,
                                        "wall_s": None, "skipped": False, "metrics": {}}
         out["status"] = STATUS_FAILED
+        out["profile"] = _profile(phases, t_wall0, cpu0)
         return out
     out["sim"] = {"status": STATUS_OK, "reason": "", "wall_s": time.perf_counter() - t0,
                   "reused": reused}
@@ -87,9 +112,15 @@ def run_seed(scenario_text: str, scenario_source: str, seed: int, duration_s: fl
                                        "skipped": True, "metrics": metrics}
             continue
         try:
+            t1 = time.perf_counter()
             summary = run_log_to_dir(log, name, est_dir, config, log_path=rd / FLIGHT_FILE)
+            t2 = time.perf_counter()
             write_run_series(run_series(log.truth, summary.result, max_rate_hz=max_rate_hz),
                              est_dir / SERIES_FILE)
+            phases[f"{name}:estimate"] = summary.wall_s
+            # trajectory.csv, metrics.json (errors against truth), run.json ...
+            phases[f"{name}:outputs"] = (t2 - t1) - summary.wall_s
+            phases[f"{name}:series"] = time.perf_counter() - t2
         except SlamnavError as e:
             log_.warning("seed %d, %s failed: %s", seed, name, e)
             out["estimators"][name] = {"status": STATUS_FAILED, "reason": failure_reason(e),
@@ -100,4 +131,16 @@ def run_seed(scenario_text: str, scenario_source: str, seed: int, duration_s: fl
                                    "metrics": scalar_metrics(summary.metrics)}
     ok = all(v["status"] == STATUS_OK for v in out["estimators"].values())
     out["status"] = STATUS_OK if ok else STATUS_FAILED
+    out["profile"] = _profile(phases, t_wall0, cpu0)
     return out
+
+
+def _profile(phases: dict[str, float], t_wall0: float, cpu0: float) -> dict:
+    """Where the task's time went: ``phases`` (s), the task's wall-clock start/end
+    (``time.time``, comparable across processes on one machine), its CPU seconds, the worker
+    process, when that process started and how many tasks it has run (1 = this task paid the
+    imports and the numba cache loads)."""
+    import os
+    return {"phases": dict(phases), "t_start": t_wall0, "t_end": time.time(),
+            "cpu_s": time.process_time() - cpu0, "pid": os.getpid(),
+            "process_t0": _process_start(), "task_in_process": _TASKS_IN_PROCESS}

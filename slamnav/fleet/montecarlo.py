@@ -3,8 +3,10 @@ averaged into NEES/NIS consistency against χ² bounds and per-epoch error stati
 
 One Dask task per seed: the worker simulates the flight, writes ``DIR/run_<seed>/flight.h5``
 (and truth.csv ...), runs every estimator into ``DIR/run_<seed>/<estimator>/`` (the ``slamnav
-run`` layout plus ``consistency.npz``) and returns a few scalars. The client then reads the
-small series files and writes, in ``DIR``:
+run`` layout plus ``consistency.npz``) and returns a few scalars and where its time went. As
+each task finishes, the client reads that run's small series file and folds it into running
+sums (:class:`.aggregate.McAccumulator`) while the other tasks still run; at the end it writes,
+in ``DIR``:
 
 - ``summary.csv``: one row per (run, estimator) (see :mod:`.summary`);
 - ``consistency_<est>.png``, ``errors_<est>.png``, ``epochs_<est>.csv``;
@@ -20,7 +22,9 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import threading
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -28,7 +32,7 @@ from typing import Mapping
 from ..config import SlamnavConfig
 from ..errors import ConfigError, SlamnavError
 from ..progress import NULL_PROGRESS, Progress
-from .aggregate import McConsistency, aggregate
+from .aggregate import McAccumulator, McConsistency
 from .batch import check_estimator
 from .cluster import dask_client
 from .execute import DEFAULT_RETRIES, Job, Outcome, run_jobs
@@ -60,6 +64,12 @@ class MonteCarloReport(RowCounts):
     interrupted: bool = False
     dashboard_link: str | None = None
     wall_s: float = 0.0
+    #: where the time went: ``client`` (phase -> s, on the client: setup, cluster_start,
+    #: tasks, aggregate (folding the runs in, overlapped with the tasks, and the final
+    #: averages), plots, report; cluster_close runs in the background meanwhile, close_wait
+    #: is what was left to wait for) and ``tasks`` (the ``profile`` dict of every task that
+    #: ran, see :func:`slamnav.fleet.mctasks.run_seed`)
+    profile: Mapping[str, object] = field(default_factory=dict)
 
     @property
     def table_text(self) -> str:
@@ -179,9 +189,32 @@ def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Pat
                     out_dir=str(run_dirs[s] / e))
                 for s in seeds for e in estimators]
 
+    client_phases: dict[str, float] = {}
+    task_profiles: list[dict] = []
+    # each finished (run, estimator) is folded into its estimator's sums as it settles, while
+    # the other tasks still run; only the small consistency.npz is read, never a CSV
+    accs = {e: McAccumulator(e) for e in estimators}
+    acc_errors: dict[str, str] = {}
+    folded: set[tuple[int, str]] = set()
+
+    def fold(s: int, e: str) -> None:
+        row = rows.get((s, e))
+        if row is None or row.status != STATUS_OK or (s, e) in folded or e in acc_errors:
+            return
+        folded.add((s, e))
+        t0 = time.perf_counter()
+        try:
+            accs[e].add(read_run_series(Path(row.out_dir) / SERIES_FILE))
+        except SlamnavError as err:
+            acc_errors[e] = str(err)
+        client_phases["aggregate"] = client_phases.get("aggregate", 0.0) + (
+            time.perf_counter() - t0)
+
     def settle(oc: Outcome) -> None:
         s = seed_of[oc.name]
         rd = run_dirs[s]
+        if oc.result is not None and "profile" in oc.result:
+            task_profiles.append(oc.result["profile"])
         if oc.result is not None:
             for e in estimators:
                 rows[(s, e)] = _row(s, e, rd, oc.result["estimators"].get(
@@ -192,67 +225,113 @@ def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Pat
             for e in estimators:
                 rows[(s, e)] = (_disk_row(rd, e, skipped=False) if estimator_complete(rd / e)
                                 else _row(s, e, rd, {"status": status, "reason": reason}))
+        for e in estimators:
+            fold(s, e)
         write_summary_csv(ordered(), summary_path)
 
+    for s, e in list(rows):  # complete on disk before this call
+        fold(s, e)
     write_summary_csv(ordered(), summary_path)
     link, interrupted = None, False
     n_pre = len({s for s, _ in rows})
+    closing = None
     if jobs:
+        t0 = time.perf_counter()
+        client_phases["setup"] = t0 - t_start
+        closer = None
         try:
-            with dask_client(scheduler, workers) as (client, link):
+            with ExitStack() as stack:
+                client, link = stack.enter_context(dask_client(scheduler, workers))
+                t1 = time.perf_counter()
+                client_phases["cluster_start"] = t1 - t0
                 outcomes, interrupted = run_jobs(
                     client, jobs, progress=progress, description=f"montecarlo {sc.name}",
                     retries=retries, dashboard_link=link, already_done=n_pre, on_outcome=settle)
+                client_phases["tasks"] = time.perf_counter() - t1
+                closer = stack.pop_all()
         except KeyboardInterrupt:
             outcomes, interrupted = {}, True
-        for oc in outcomes.values():
+        if closer is not None:  # shut the cluster down while the client aggregates and plots
+            closing = threading.Thread(target=_close, args=(closer, client_phases),
+                                       name="slamnav-dask-close")
+            closing.start()
+    try:
+        for oc in outcomes.values() if jobs else ():
             if oc.not_run:
                 settle(oc)
         for job in jobs:  # interrupted before the task settled
             if any((seed_of[job.name], e) not in rows for e in estimators):
                 settle(Outcome(job.name, not_run=True))
-    final = ordered()
-    write_summary_csv(final, summary_path)
+        final = ordered()
+        write_summary_csv(final, summary_path)
+        results: dict[str, McConsistency] = {}
+        figures: dict[str, tuple[Path, ...]] = {}
+        csvs: dict[str, Path] = {}
 
-    results: dict[str, McConsistency] = {}
-    figures: dict[str, tuple[Path, ...]] = {}
-    csvs: dict[str, Path] = {}
-    from .plots import plot_consistency, plot_errors
-    from .report import write_epoch_csv, write_report
-    for e in estimators:
-        ok = [r for r in final if r.estimator == e and r.status == STATUS_OK]
-        if not ok:
-            continue
-        try:
-            series = [read_run_series(Path(r.out_dir) / SERIES_FILE) for r in ok]
-            st = settle_s if settle_s is not None else SETTLE_FRACTION * float(
-                max(x.t[-1] for x in series if x.t.size))
-            mc = aggregate(e, series, probability=probability, settle_s=st)
-        except SlamnavError as err:
-            log_.warning("%s: cannot aggregate: %s", e, err)
-            continue
-        results[e] = mc
-        figures[e] = (plot_consistency(mc, out_dir / f"consistency_{e}.png",
-                                       f"{e} on {sc.name}: consistency over {mc.n_runs} runs"),
-                      plot_errors(mc, out_dir / f"errors_{e}.png",
-                                  f"{e} on {sc.name}: errors over {mc.n_runs} runs"))
-        csvs[e] = write_epoch_csv(mc, out_dir / f"epochs_{e}.csv")
-    wall = time.perf_counter() - t_start
-    report_path = write_report(
-        out_dir / REPORT_FILE, scenario=sc.name, runs=runs, seeds=(seeds[0], seeds[-1]),
-        duration_s=duration_s, estimators=estimators, results=results, figures=figures,
-        epoch_csvs=csvs, rows=final, wall_s=wall, interrupted=interrupted,
-        probability=probability,
-        settle_s=next(iter(results.values())).settle_s if results else 0.0)
-    from ..pipeline import write_json
-    write_json(out_dir / PARAMS_FILE, {"params": params, "wall_s": wall,
-                                       "interrupted": interrupted,
-                                       "results": {k: v.summary() for k, v in results.items()}})
-    report = MonteCarloReport(
-        scenario=sc.name, out_dir=out_dir, estimators=tuple(estimators), seeds=tuple(seeds),
-        rows=tuple(final), consistency=results, figures=figures, epoch_csvs=csvs,
-        summary_path=summary_path, report_path=report_path, interrupted=interrupted,
-        dashboard_link=link, wall_s=wall)
-    log_.info("montecarlo %s: %d ok, %d failed, %d not run (%.1f s)", sc.name, report.n_ok,
-              report.n_failed, report.n_not_run, wall)
-    return report
+        def clock(phase: str, t0: float) -> float:
+            t1 = time.perf_counter()
+            client_phases[phase] = client_phases.get(phase, 0.0) + (t1 - t0)
+            return t1
+
+        t0 = time.perf_counter()
+        from .plots import plot_consistency, plot_errors
+        from .report import write_epoch_csv, write_report
+        t0 = clock("imports", t0)
+        for e in estimators:
+            acc = accs[e]
+            if acc.n == 0 and e not in acc_errors:
+                continue
+            try:
+                if e in acc_errors:
+                    raise SlamnavError(acc_errors[e])
+                st = settle_s if settle_s is not None else SETTLE_FRACTION * acc.t_max
+                mc = acc.result(probability=probability, settle_s=st)
+            except SlamnavError as err:
+                log_.warning("%s: cannot aggregate: %s", e, err)
+                continue
+            finally:
+                t0 = clock("aggregate", t0)
+            results[e] = mc
+            figures[e] = (plot_consistency(mc, out_dir / f"consistency_{e}.png",
+                                           f"{e} on {sc.name}: consistency over {mc.n_runs} runs"),
+                          plot_errors(mc, out_dir / f"errors_{e}.png",
+                                      f"{e} on {sc.name}: errors over {mc.n_runs} runs"))
+            t0 = clock("plots", t0)
+            csvs[e] = write_epoch_csv(mc, out_dir / f"epochs_{e}.csv")
+            t0 = clock("report", t0)
+        wall = time.perf_counter() - t_start
+        report_path = write_report(
+            out_dir / REPORT_FILE, scenario=sc.name, runs=runs, seeds=(seeds[0], seeds[-1]),
+            duration_s=duration_s, estimators=estimators, results=results, figures=figures,
+            epoch_csvs=csvs, rows=final, wall_s=wall, interrupted=interrupted,
+            probability=probability,
+            settle_s=next(iter(results.values())).settle_s if results else 0.0)
+        from ..pipeline import write_json
+        write_json(out_dir / PARAMS_FILE, {"params": params, "wall_s": wall,
+                                           "interrupted": interrupted,
+                                           "results": {k: v.summary() for k, v in results.items()}})
+        clock("report", t0)
+        report = MonteCarloReport(
+            scenario=sc.name, out_dir=out_dir, estimators=tuple(estimators), seeds=tuple(seeds),
+            rows=tuple(final), consistency=results, figures=figures, epoch_csvs=csvs,
+            summary_path=summary_path, report_path=report_path, interrupted=interrupted,
+            dashboard_link=link, wall_s=wall,
+            profile={"client": client_phases, "tasks": task_profiles})
+        log_.info("montecarlo %s: %d ok, %d failed, %d not run (%.1f s)", sc.name, report.n_ok,
+                  report.n_failed, report.n_not_run, wall)
+        return report
+    finally:
+        if closing is not None:
+            t0 = time.perf_counter()
+            closing.join()
+            client_phases["close_wait"] = time.perf_counter() - t0
+
+
+def _close(closer: ExitStack, phases: dict[str, float]) -> None:
+    """Close the Dask client and cluster (in a background thread); log, never raise."""
+    t0 = time.perf_counter()
+    try:
+        closer.close()
+    except Exception as e:  # noqa: BLE001 - the results are written; a noisy shutdown is not fatal
+        log_.warning("closing the Dask cluster: %s", e)
+    phases["cluster_close"] = time.perf_counter() - t0

@@ -12,9 +12,14 @@ from .aggregate import McConsistency
 
 
 def _figure(nrows: int, ncols: int, size):
-    # a bare Figure (no pyplot): rendered by Agg on savefig, no global backend switch
+    # a bare Figure (no pyplot): rendered by Agg on savefig, no global backend switch. Fixed
+    # margins (in inches, so both figure sizes look alike) instead of layout="constrained",
+    # whose extra layout pass of every tick label doubled the rendering time
     from matplotlib.figure import Figure
-    fig = Figure(figsize=size, layout="constrained")
+    w, h = size
+    fig = Figure(figsize=size)
+    fig.subplots_adjust(left=0.75 / w, right=1 - 0.2 / w, bottom=0.55 / h, top=1 - 0.75 / h,
+                        wspace=0.75 / (w / ncols), hspace=0.75 / (h / nrows))
     axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
 

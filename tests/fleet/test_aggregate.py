@@ -143,3 +143,33 @@ def test_plot_lines_break_across_outages():
     tb, yb = _broken(t, np.ones_like(t))
     assert tb.size == t.size + 1 and np.isnan(yb).sum() == 1
     assert np.isnan(tb[50]) and tb[51] == pytest.approx(70.0)
+
+
+def test_streaming_sums_equal_the_stacked_statistics():
+    """The accumulator (runs folded in one at a time, in any order, with different epoch
+    sets) gives the statistics computed directly on the stacked common epochs."""
+    from slamnav.fleet.aggregate import McAccumulator
+    rng = np.random.default_rng(11)
+    runs, _ = _runs(rng, 6, 300, nis_dof=3)
+    cut = [RunSeries(**{k: (v[5 * i:300 - 3 * i] if k in ("t", "err", "sigma", "nees",
+                                                              "nees_pos", "nees_vel", "nees_att")
+                            else v) for k, v in r.__dict__.items()}) for i, r in enumerate(runs)]
+    cut = [RunSeries(**{**r.__dict__, "sigma": r.sigma * (1 + 0.1 * i)}) for i, r in enumerate(cut)]
+    acc = McAccumulator("x")
+    for i in (3, 0, 5, 1, 4, 2):
+        acc.add(cut[i])
+    mc = acc.result(settle_s=1.0)
+    common = np.arange(25, 285)  # 5*5 .. 300-3*5
+    t = runs[0].t[common]
+    E = np.stack([r.err[common] for r in runs])
+    S = np.stack([c.sigma[common - 5 * i] for i, c in enumerate(cut)])
+    np.testing.assert_allclose(mc.t, t)
+    np.testing.assert_allclose(mc.err_mean, E.mean(0), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(mc.err_std, E.std(0, ddof=1), rtol=1e-10)
+    np.testing.assert_allclose(mc.err_rms, np.sqrt((E ** 2).mean(0)), rtol=1e-12)
+    np.testing.assert_allclose(mc.sigma_rms, np.sqrt((S ** 2).mean(0)), rtol=1e-12)
+    np.testing.assert_allclose(mc.anees, np.mean([r.nees[common] for r in runs], 0), rtol=1e-12)
+    np.testing.assert_allclose(mc.anees_blocks["att"],
+                               np.mean([r.nees_att[common] for r in runs], 0), rtol=1e-12)
+    np.testing.assert_allclose(mc.anis, np.mean([r.nis for r in runs], 0), rtol=1e-12)
+    assert mc.n_runs == 6 and mc.settle_s == 1.0 and acc.t_max == pytest.approx(runs[0].t[299])  # run 0 is uncut

@@ -69,6 +69,19 @@ def test_montecarlo_end_to_end(tmp_path, dask_cluster):
     ok = [read_run_series(out / f"run_{s}" / ESTIMATOR / "consistency.npz") for s in (10, 11)]
     np.testing.assert_allclose(mc.anees, np.mean([r.nees for r in ok], axis=0))
 
+    # where the time went: each finished task's phases fit inside its own wall-clock span
+    client = rep.profile["client"]
+    assert {"cluster_start", "tasks", "aggregate", "plots", "cluster_close"} <= set(client)
+    assert client["tasks"] < rep.wall_s
+    tasks = rep.profile["tasks"]
+    assert len(tasks) == 2  # run_12's task raised: no profile
+    for p in tasks:
+        ph = p["phases"]
+        assert {"simulate", "write_sim", f"{ESTIMATOR}:estimate", f"{ESTIMATOR}:outputs",
+                f"{ESTIMATOR}:series"} <= set(ph)
+        assert min(ph.values()) >= 0 and sum(ph.values()) <= p["t_end"] - p["t_start"] + 0.01
+        assert p["process_t0"] <= p["t_start"] and p["task_in_process"] >= 1
+
     for f in rep.figures[ESTIMATOR]:
         assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = rep.report_path.read_text()
