@@ -96,6 +96,10 @@ class GraphConfig:
     #: 0.5 mrad (the EKF's rule for its consider-noise)
     unmodelled_gyro_misalign_mrad: float = -1.0
     unmodelled_accel_misalign_mrad: float = -1.0
+    #: opt-in: estimate the IMU's scale factors and misalignments (one 18-vector; effective bias
+    #: = slow bias + K u per interval, docs/graph.md) with the same prior sigmas as above; batch
+    #: and isam2 (not fixed-lag); excludes unmodelled_imu_errors
+    estimate_imu_scale_misalignment: bool = False
 
     def __post_init__(self):
         def bad(key, msg):
@@ -126,6 +130,9 @@ class GraphConfig:
                 bad(key, f"must be a finite number > 0, got {v!r}")
         if not (math.isfinite(self.integration_sigma) and self.integration_sigma ** 2 >= 1e-7):
             bad("integration_sigma", "must be >= 3.2e-4 (variance >= 1e-7; see docs/graph.md)")
+        if self.estimate_imu_scale_misalignment and self.unmodelled_imu_errors:
+            bad("estimate_imu_scale_misalignment",
+                "estimating the scale factors/misalignments excludes unmodelled_imu_errors")
         for key in ("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad"):
             if not math.isfinite(getattr(self, key)):
                 bad(key, "must be a finite number (negative: from the IMU spec)")

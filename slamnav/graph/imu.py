@@ -53,6 +53,23 @@ def preintegrate(params: gtsam.PreintegrationCombinedParams, bias: gtsam.imuBias
     return pim
 
 
+def preintegrate_const_bias(params: gtsam.PreintegrationCombinedParams,
+                            bias: gtsam.imuBias.ConstantBias, accel: np.ndarray, gyro: np.ndarray,
+                            dt: np.ndarray) -> gtsam.PreintegratedImuMeasurements:
+    """As :func:`preintegrate` for an ``ImuFactor`` (bias constant over the interval, no random
+    walk inside the factor: the graph models the bias's evolution with its own factors)."""
+    pim = gtsam.PreintegratedImuMeasurements(params, bias)
+    for a, w, d in zip(accel, gyro, dt):
+        if d > 0:
+            pim.integrateMeasurement(a, w, float(d))
+    return pim
+
+
+def imu_factor_const_bias(k_from: int, k_to: int, pim) -> gtsam.ImuFactor:
+    from .keys import B, V, X
+    return gtsam.ImuFactor(X(k_from), V(k_from), X(k_to), V(k_to), B(k_from), pim)
+
+
 def imu_factor(k_from: int, k_to: int, pim) -> gtsam.CombinedImuFactor:
     from .keys import B, V, X
     return gtsam.CombinedImuFactor(X(k_from), V(k_from), X(k_to), V(k_to), B(k_from), B(k_to), pim)

@@ -20,6 +20,7 @@ import gtsam
 import numpy as np
 
 from ..config import SlamnavConfig
+from ..errors import EstimatorError
 from ..estimator import RunDiagnostics, RunResult
 from ..progress import Progress
 from ..types import FlightLog
@@ -47,6 +48,12 @@ def _isam_params(cfg, factorization: str, noise=None) -> gtsam.ISAM2Params:
         th.insert(("b", np.r_[np.full(3, fb * max(noise.accel_bias_sigma, 1e-6)),
                               np.full(3, fb * max(noise.gyro_bias_sigma, 1e-9))]))
         th.insert(("l", np.full(3, cfg.isam2_landmark_threshold_m)))
+        if cfg.estimate_imu_scale_misalignment:
+            # the slow bias c and the scale/misalignment vector k (imu_calibration) only enter
+            # linear factors: relinearising them never changes anything (and k is in every
+            # keyframe's factors)
+            th.insert(("c", np.full(6, 1e12)))
+            th.insert(("k", np.full(18, 1e12)))
         p.setRelinearizeThreshold(th)
     else:
         p.setRelinearizeThreshold(cfg.isam2_relinearize_threshold)
@@ -108,6 +115,9 @@ class IncrementalEstimator:
         log = log.without_truth()
         cfg = config.graph
         kind = "isam2" if self.name == "isam2" else "fixed-lag"
+        if kind == "fixed-lag" and cfg.estimate_imu_scale_misalignment:
+            raise EstimatorError("fixed-lag cannot estimate the IMU scale factors/misalignments "
+                                 "(a variable shared by every keyframe); use batch or isam2")
         wall0 = time.perf_counter()
         lmb = LandmarkBuilder(log.landmarks, cfg) if (cfg.use_landmarks and log.landmarks) else None
         prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None)
@@ -153,6 +163,9 @@ class IncrementalEstimator:
                 vals.insert(V(k), np.asarray(v, float))
                 vals.insert(B(k), b)
                 stamps = {X(k): float(kf_t[k]), V(k): float(kf_t[k]), B(k): float(kf_t[k])}
+                if prob.extra_values:  # variables of the estimated IMU scale/misalignment
+                    vals.insert(prob.extra_values[k])
+                    stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
                 if lmb is not None:
                     new_l, lf = lmb.process(k, R, p)
                     for key, pt in new_l.items():

@@ -19,11 +19,12 @@ import numpy as np
 from .. import frames
 from ..errors import EstimatorError
 from ..types import FlightLog
-from . import alignment, factors as fb
+from . import alignment, factors as fb, imu_calibration as ic
 from .config import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
                    gnss_in_frame, velocity_near)
-from .imu import bias_to_gtsam, imu_factor, make_params, preintegrate, unmodelled_bias_var
+from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,
+                  preintegrate_const_bias, unmodelled_bias_var)
 from .keyframes import ImuSegments, select_keyframes, split_imu
 from .tangent import TangentFrame
 
@@ -61,6 +62,9 @@ class GraphProblem:
     gnss_records: list[GnssFactorRecord] = field(default_factory=list)
     counters: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
+    #: per keyframe: initial values of variables other than x, v, b first used by its factors
+    #: (the slow bias c and the scale/misalignment vector k when they are estimated)
+    extra_values: list = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -74,6 +78,8 @@ class GraphProblem:
             vals.insert(X(k), gtsam.Pose3(gtsam.Rot3(self.init_R[k]), self.init_p[k]))
             vals.insert(V(k), self.init_v[k])
             vals.insert(B(k), zero)
+            if self.extra_values:
+                vals.insert(self.extra_values[k])
         return vals
 
 
@@ -141,6 +147,39 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray
     return lagged(vg), lagged(va)
 
 
+def _calibration_factors(log: FlightLog, seg: ImuSegments, cfg: GraphConfig, facs: list,
+                         sba: float, sbg: float) -> list:
+    """Factors of the estimated scale factors / misalignments (:mod:`.imu_calibration`) appended to
+    ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
+    start-up bias prior goes on the slow bias ``c(0)``."""
+    noise = log.meta.imu_noise
+    imu = log.imu
+    starts = seg.start[:-1]
+    T = np.add.reduceat(seg.dt, starts)
+    w_mean = np.add.reduceat(imu.gyro[seg.sample] * seg.dt[:, None], starts) / T[:, None]
+    f_mean = np.add.reduceat(imu.accel[seg.sample] * seg.dt[:, None], starts) / T[:, None]
+    # the last keyframe has no interval of its own: it keeps the last interval's input
+    w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
+    sg, sa = noise.gyro_scale_sigma, noise.accel_scale_sigma
+    sig_k = ic.kappa_sigmas(sg, misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, sg),
+                            sa, misalign_sigma(cfg.unmodelled_accel_misalign_mrad, sa))
+    zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
+    facs[0].append(ic.kappa_prior(sig_k))
+    sig0 = np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]
+    facs[0].append(gtsam.PriorFactorConstantBias(ic.C(0), zero, gtsam.noiseModel.Diagonal.Sigmas(sig0)))
+    values = []
+    for k in range(len(facs)):
+        facs[k].append(ic.effective_bias_factor(k, f_mean[k], w_mean[k], ic.bias_step_sigmas(noise, T[k])))
+        if k > 0:
+            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(noise, T[k - 1])))
+        v = gtsam.Values()
+        v.insert(ic.C(k), zero)
+        if k == 0:
+            v.insert(ic.KAPPA, np.zeros(ic.KAPPA_DIM))
+        values.append(v)
+    return values
+
+
 def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
                   progress_task=None) -> GraphProblem:
     """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values."""
@@ -164,6 +203,8 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     K = kf_t.size
     R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
     extra = unmodelled_bias_densities(log, seg, kf_t, cfg)
+    calib = cfg.estimate_imu_scale_misalignment
+    integrate = preintegrate_const_bias if calib else preintegrate
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
 
     has_arm = bool(np.any(arm != 0.0))
@@ -197,7 +238,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                                   extra[0][k - 1], extra[1][k - 1])
             s = slice(seg.start[k - 1], seg.start[k])
             smp = seg.sample[s]
-            pim = preintegrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
+            pim = integrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
             pims.append(pim)
             state = pim.predict(state, zero)
             R, p, v = state.attitude().matrix(), state.position(), state.velocity()
@@ -246,11 +287,15 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     facs[0].append(fb.velocity_prior_factor(0, vs[0], np.eye(3) * vsig**2))
     sba = cfg.prior_accel_bias_sigma or noise.accel_bias_sigma
     sbg = cfg.prior_gyro_bias_sigma or noise.gyro_bias_sigma
-    facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
+    extra_values: list = []
+    if calib:
+        extra_values = _calibration_factors(log, seg, cfg, facs, sba, sbg)
+    else:
+        facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
     n_pos = n_vel = 0
     for k in range(K):
         if k > 0:
-            facs[k].append(imu_factor(k - 1, k, pims[k - 1]))
+            facs[k].append((imu_factor_const_bias if calib else imu_factor)(k - 1, k, pims[k - 1]))
         j = fix[k]
         if j < 0:
             continue
@@ -270,4 +315,5 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
-                        gnss_records=records, counters=counters, events=events)
+                        gnss_records=records, counters=counters, events=events,
+                        extra_values=extra_values)

@@ -1,0 +1,84 @@
+"""Opt-in estimation of the IMU's scale factors and misalignments in the graph
+(``graph.estimate_imu_scale_misalignment``), with C++ factors only.
+
+Model (body FRD): an instrument with scale factors ``S`` (diagonal) and misalignments ``M``
+(off-diagonal) reads ``u + (S + M) u + b``, so over keyframe interval k the preintegration sees the
+effective bias ``B(k) = C(k) + K u_k`` with ``u_k`` the interval's mean input (rate, specific
+force), ``C(k)`` the slowly varying bias (the spec's random walk) and ``K`` one constant matrix
+pair ``(K_g, K_a) = (S_g + M_g, S_a + M_a)``, stacked row-major into the 18-vector
+``kappa = [K_g (9), K_a (9)]``. ``B(k)`` is the bias key of an ``ImuFactor`` (the bias is constant
+over the interval); the relation is linear in ``(B, C, kappa)`` (ConstantBias is a vector space),
+so a ``LinearContainerFactor`` around zero carries it exactly; its sigma (the random walk's step
+over the interval) absorbs what the interval mean misses (``K (u(t) - u_k)``). ``C`` has
+``BetweenFactorConstantBias`` steps with the spec's random walk, ``kappa`` a zero-mean prior with
+the spec's scale sigmas on the diagonal entries and the misalignment sigma off it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gtsam
+import numpy as np
+
+from ..types import ImuNoiseSpec
+from .keys import B
+
+#: slow bias C(k) (gtsam order accel, gyro) and the scale/misalignment vector
+C = gtsam.symbol_shorthand.C
+KAPPA = gtsam.symbol("k", 0)
+KAPPA_DIM = 18
+
+
+def input_matrix(accel_mean: np.ndarray, gyro_mean: np.ndarray) -> np.ndarray:
+    """(6, 18) ``U`` with ``[K_a f, K_g w] = U kappa`` (gtsam's bias order: accel rows first)."""
+    U = np.zeros((6, KAPPA_DIM))
+    U[0:3, 9:18] = np.kron(np.eye(3), np.asarray(accel_mean, float)[None, :])
+    U[3:6, 0:9] = np.kron(np.eye(3), np.asarray(gyro_mean, float)[None, :])
+    return U
+
+
+def kappa_sigmas(gyro_scale: float, gyro_misalign: float, accel_scale: float,
+                 accel_misalign: float) -> np.ndarray:
+    """Prior 1-sigmas of ``kappa`` (unitless; misalignments in rad)."""
+    diag = np.eye(3, dtype=bool).ravel()
+    g = np.where(diag, gyro_scale, gyro_misalign)
+    a = np.where(diag, accel_scale, accel_misalign)
+    return np.maximum(np.r_[g, a], 1e-9)
+
+
+def bias_step_sigmas(noise: ImuNoiseSpec, dt: float) -> np.ndarray:
+    """1-sigmas (accel, gyro) of the spec's bias random walk over ``dt`` seconds."""
+    return np.r_[np.full(3, max(noise.accel_bias_rw, 1e-12) * math.sqrt(dt)),
+                 np.full(3, max(noise.gyro_bias_rw, 1e-12) * math.sqrt(dt))]
+
+
+def effective_bias_factor(k: int, accel_mean: np.ndarray, gyro_mean: np.ndarray,
+                          sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
+    """``B(k) - C(k) - U_k kappa = 0`` with 1-sigmas ``sigmas`` (6, accel then gyro)."""
+    U = input_matrix(accel_mean, gyro_mean)
+    jf = gtsam.JacobianFactor(B(k), np.eye(6), C(k), -np.eye(6), KAPPA, -U, np.zeros(6),
+                              gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
+    zero = gtsam.imuBias.ConstantBias()
+    lin = gtsam.Values()
+    lin.insert(B(k), zero)
+    lin.insert(C(k), zero)
+    lin.insert(KAPPA, np.zeros(KAPPA_DIM))
+    return gtsam.LinearContainerFactor(jf, lin)
+
+
+def slow_bias_between(k: int, sigmas: np.ndarray) -> gtsam.BetweenFactorConstantBias:
+    """Random-walk step ``C(k-1) -> C(k)``."""
+    return gtsam.BetweenFactorConstantBias(C(k - 1), C(k), gtsam.imuBias.ConstantBias(),
+                                           gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
+
+
+def kappa_prior(sigmas: np.ndarray) -> gtsam.PriorFactorVector:
+    return gtsam.PriorFactorVector(KAPPA, np.zeros(KAPPA_DIM),
+                                   gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
+
+
+def kappa_to_matrices(kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(K_g, K_a)`` (3x3 each) from the 18-vector."""
+    k = np.asarray(kappa, float)
+    return k[:9].reshape(3, 3), k[9:].reshape(3, 3)
