@@ -1,9 +1,11 @@
 """Consistency of the graph estimators on a simulated scenario: mean NEES per block (9-dof full,
 position, velocity, attitude; attitude also per NED axis) at the covariance epochs, and 3D RMS,
-over several seeds, with the unmodelled-IMU-error widening off and on (``--flags``).
+over several seeds, for the graph's models of the IMU scale factors / misalignments
+(``--models``): ``off`` (not modelled), ``widen`` (``graph.unmodelled_imu_errors``), ``estimate``
+(``graph.estimate_imu_scale_misalignment``).
 
     .venv/bin/python scripts/graph_nees.py [--scenario paper_uav] [--seeds 0 1 2 3 4]
-        [--est batch isam2] [--flags off on] [--zero-errors KEY ...]
+        [--est batch isam2] [--models off widen estimate] [--zero-errors KEY ...]
 
 ``--zero-errors`` sets simulator error magnitudes to 0 (keys of ``ImuErrorsSpec``, e.g.
 ``gyro_scale_ppm gyro_misalignment_mrad``) to attribute an over-confidence to an error term.
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import time
 
 import numpy as np
 
@@ -23,6 +26,8 @@ from slamnav.eval.errors import nav_errors
 from slamnav.progress import Progress
 from slamnav.sim import load_scenario, scenario_path, simulate
 
+MODELS = {"off": {}, "widen": {"unmodelled_imu_errors": True},
+          "estimate": {"estimate_imu_scale_misalignment": True}}
 BLOCKS = {"full": slice(0, 9), "pos": slice(0, 3), "vel": slice(3, 6), "att": slice(6, 9)}
 
 
@@ -47,7 +52,7 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper_uav")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--est", nargs="+", default=["batch", "isam2"])
-    ap.add_argument("--flags", nargs="+", default=["off", "on"], choices=["off", "on"])
+    ap.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
     ap.add_argument("--zero-errors", nargs="*", default=[])
     a = ap.parse_args()
     sc = load_scenario(scenario_path(a.scenario))
@@ -55,22 +60,25 @@ def main() -> None:
         errs = dataclasses.replace(sc.imu.errors, **{k: 0.0 for k in a.zero_errors})
         sc = dataclasses.replace(sc, imu=dataclasses.replace(sc.imu, errors=errs))
     rows: dict[tuple[str, str], list[dict]] = {}
+    walls: dict[tuple[str, str], list[float]] = {}
     for seed in a.seeds:
         log = simulate(sc, seed=seed)
-        for flag in a.flags:
+        for flag in a.models:
             c = default_config()
-            cfg = dataclasses.replace(c, graph=dataclasses.replace(
-                c.graph, unmodelled_imu_errors=(flag == "on")))
+            cfg = dataclasses.replace(c, graph=dataclasses.replace(c.graph, **MODELS[flag]))
             for name in a.est:
+                t0 = time.perf_counter()
                 r = get_estimator(name).run(log, cfg, Progress())
+                walls.setdefault((name, flag), []).append(time.perf_counter() - t0)
                 for label, tr in [(name, r.trajectory)] + list(r.extra_trajectories.items()):
                     if tr.cov_t is not None:
                         rows.setdefault((f"{name}[{label}]", flag), []).append(block_nees(tr, log.truth))
     print(f"{a.scenario}, seeds {a.seeds}, zeroed {a.zero_errors or 'none'}: mean over seeds")
     for (label, flag), vals in rows.items():
         keys = vals[0].keys()
-        print(f"  {label:18s} widening {flag:3s} " + "  ".join(
-            f"{k} {np.mean([v[k] for v in vals]):.2f}" for k in keys), flush=True)
+        wall = np.mean(walls[(label.split("[")[0], flag)])
+        print(f"  {label:18s} {flag:8s} " + "  ".join(
+            f"{k} {np.mean([v[k] for v in vals]):.2f}" for k in keys) + f"  wall {wall:.1f} s", flush=True)
 
 
 if __name__ == "__main__":
