@@ -1,8 +1,10 @@
 """The navigation part of the factor graph built from a FlightLog (without truth).
 
 Per keyframe ``k`` the problem holds the factors that become available at its time (causal order):
-start-up priors at k = 0, the ``CombinedImuFactor`` from k-1 to k, and the GNSS position
-(``GPSFactorArm``) and velocity (``PriorFactorVector``) factors of the fix at k. Initial values
+start-up priors at k = 0, the ``CombinedImuFactor`` from k-1 to k (with
+``estimate_imu_scale_misalignment``: an ``ImuFactor`` plus the factors of :mod:`.imu_calibration`,
+``b`` then being the interval's effective bias), and the GNSS position (``GPSFactorArm``) and
+velocity (``PriorFactorVector``) factors of the fix at k. Initial values
 come from a causal dead-reckoning pass (preintegrated IMU from the previous state with zero bias,
 position/velocity reset to the GNSS fix where there is one), so online solvers may use them too.
 """
@@ -105,6 +107,17 @@ def _initial_attitude(log: FlightLog, g: GnssN0, frame: TangentFrame, t0: float,
     return R_n0n @ R_nb, yaw is not None
 
 
+def interval_means(log: FlightLog, seg: ImuSegments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per keyframe interval: its length T (s) and the time-weighted mean gyro (rad/s) and
+    specific force (m/s^2), body FRD, of the zero-order-hold pieces."""
+    starts = seg.start[:-1]
+    T = np.add.reduceat(seg.dt, starts)
+    w = seg.dt[:, None]
+    w_mean = np.add.reduceat(log.imu.gyro[seg.sample] * w, starts) / T[:, None]
+    f_mean = np.add.reduceat(log.imu.accel[seg.sample] * w, starts) / T[:, None]
+    return T, w_mean, f_mean
+
+
 def misalign_sigma(cfg_mrad: float, scale_sigma: float) -> float:
     """Misalignment 1-sigma (rad) of the unmodelled-error inflation: the configured mrad, or when
     negative 3 x the spec's scale-factor sigma, at most 0.5 mrad (the EKF's consider rule)."""
@@ -126,12 +139,7 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray
     if not cfg.unmodelled_imu_errors:
         return None
     noise = log.meta.imu_noise
-    imu = log.imu
-    dt = seg.dt[:, None]
-    starts = seg.start[:-1]
-    T = np.add.reduceat(seg.dt, starts)
-    w_mean = np.add.reduceat(imu.gyro[seg.sample] * dt, starts) / T[:, None]
-    f_mean = np.add.reduceat(imu.accel[seg.sample] * dt, starts) / T[:, None]
+    T, w_mean, f_mean = interval_means(log, seg)
     # white noise of the difference of two interval means, 3-sigma: not an input change
     pair = np.sqrt(1.0 / T[1:] + 1.0 / T[:-1])
     vg = unmodelled_bias_var(w_mean, noise.gyro_scale_sigma,
@@ -153,11 +161,7 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, cfg: GraphConfig, fac
     ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
     start-up bias prior goes on the slow bias ``c(0)``."""
     noise = log.meta.imu_noise
-    imu = log.imu
-    starts = seg.start[:-1]
-    T = np.add.reduceat(seg.dt, starts)
-    w_mean = np.add.reduceat(imu.gyro[seg.sample] * seg.dt[:, None], starts) / T[:, None]
-    f_mean = np.add.reduceat(imu.accel[seg.sample] * seg.dt[:, None], starts) / T[:, None]
+    T, w_mean, f_mean = interval_means(log, seg)
     # the last keyframe has no interval of its own: it keeps the last interval's input
     w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
     sg, sa = noise.gyro_scale_sigma, noise.accel_scale_sigma
