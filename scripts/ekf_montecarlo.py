@@ -5,7 +5,11 @@ Usage::
 
     .venv/bin/python scripts/ekf_montecarlo.py [--runs 50] [--scenario paper_uav]
         [--estimator ekf] [--states paper25] [--after 30] [--duration S] [--blocks]
-        [--seed0 1000] [--consider-states gyro_misalign] [--set key=value ...]
+        [--seed0 1000] [--consider-states gyro_misalign] [--datasheet] [--set key=value ...]
+
+``--datasheet`` tells the filter the simulated grade's data sheet (:func:`datasheet_overrides`:
+in-run bias instability, gyro and accelerometer misalignment sigmas; class-typical published
+figures, not the drawn values), which the log's noise spec has no fields for (docs/ekf.md).
 
 Run i uses seed ``seed0 + i``. Each run simulates the scenario with its own seed (new instrument errors, noise, GNSS errors)
 and runs the estimator on the log without truth. At every covariance epoch the NEES
@@ -64,6 +68,33 @@ def nees_series(traj, truth):
     return nees(nav_errors(traj, truth), traj.nav_cov)
 
 
+def datasheet_overrides(sc) -> dict:
+    """[ekf] fields from the simulated grade's data sheet (``slamnav.sim.imu_errors`` grade
+    table, with the scenario's overrides): class-typical published magnitudes, never the values
+    drawn for a flight. The log's noise spec has no field for them."""
+    from slamnav.sim.imu_errors import magnitudes
+    mag = magnitudes(sc.imu)
+    return {"gyro_bias_instability_dph": mag.gyro_bias_instability_dph,
+            "accel_bias_instability_mg": mag.accel_bias_instability_mg,
+            "gyro_misalign_sigma_mrad": mag.gyro_misalignment_mrad,
+            "accel_misalign_sigma_mrad": mag.accel_misalignment_mrad}
+
+
+def ekf_overrides(sc, states, consider_states=None, datasheet=False, sets=()) -> dict:
+    """The [ekf] fields of the command line: ``--states``, ``--consider-states``,
+    ``--datasheet`` (:func:`datasheet_overrides`) and ``--set KEY=VALUE`` (TOML values)."""
+    import tomllib
+    over = {"states": states}
+    if consider_states is not None:
+        over["consider_states"] = consider_states
+    if datasheet:
+        over.update(datasheet_overrides(sc))
+    for kv in sets:
+        k, v = kv.split("=", 1)
+        over[k.strip()] = tomllib.loads(f"x = {v}")["x"]
+    return over
+
+
 def run_one(sc, seed, cfg, estimator, duration):
     from slamnav.sim import simulate
     log = simulate(sc, seed=seed, duration_s=duration)
@@ -87,18 +118,14 @@ def main() -> None:
     ap.add_argument("--seed0", type=int, default=1000, help="seed of the first run")
     ap.add_argument("--consider-states", default=None,
                     help="ekf.consider_states (default: the EkfConfig default)")
+    ap.add_argument("--datasheet", action="store_true",
+                    help="tell the filter the grade's data sheet (datasheet_overrides)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path
     sc = load_scenario(scenario_path(args.scenario))
-    import tomllib
-    over = {"states": args.states}
-    if args.consider_states is not None:
-        over["consider_states"] = args.consider_states
-    for kv in args.set:
-        k, v = kv.split("=", 1)
-        over[k.strip()] = tomllib.loads(f"x = {v}")["x"]
+    over = ekf_overrides(sc, args.states, args.consider_states, args.datasheet, args.set)
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     t0 = time.perf_counter()
     nees, nis = [], []

@@ -93,11 +93,19 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--states", default="paper25")
     ap.add_argument("--fig", default=str(ROOT / "docs" / "img" / "paper_fig1.png"))
+    ap.add_argument("--datasheet", action="store_true",
+                    help="tell the filter the grade's data sheet (ekf_montecarlo.datasheet_overrides)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="any other [ekf] field, value parsed as TOML (repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path, simulate
     sc = load_scenario(scenario_path("paper_uav"))
     log = simulate(sc, seed=args.seed)
-    cfg = SlamnavConfig(ekf=EkfConfig(states=args.states))
+    from ekf_montecarlo import ekf_overrides
+    over = ekf_overrides(sc, args.states, None, args.datasheet, args.set)
+    cfg = SlamnavConfig(ekf=EkfConfig(**over))
+    if len(over) > 1:
+        print(f"[ekf] overrides: {over}")
     t, fwd, layout, align = run_filter(log, cfg)
     tr = log.truth
     nav = fwd.nav
