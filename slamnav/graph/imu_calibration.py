@@ -12,6 +12,13 @@ so a ``LinearContainerFactor`` around zero carries it exactly; its sigma (the ra
 over the interval) absorbs what the interval mean misses (``K (u(t) - u_k)``). ``C`` has
 ``BetweenFactorConstantBias`` steps with the spec's random walk, ``kappa`` a zero-mean prior with
 the spec's scale sigmas on the diagonal entries and the misalignment sigma off it.
+
+``kappa`` is one variable per :data:`SEGMENT_S` of flight, ``kappa_j`` chained by
+``BetweenFactorVector`` steps of a random walk that reaches the prior sigma only after
+:data:`DRIFT_TIME_S` (constant for any flight): the same estimate as a single variable, but each
+variable only touches its segment's keyframes, so an iSAM2 update does not re-eliminate every
+keyframe's factor (a single shared variable made the online loop of an 1800 s flight 14x
+slower).
 """
 
 from __future__ import annotations
@@ -26,8 +33,14 @@ from .keys import B
 
 #: slow bias C(k) (gtsam order accel, gyro) and the scale/misalignment vector
 C = gtsam.symbol_shorthand.C
-KAPPA = gtsam.symbol("k", 0)
 KAPPA_DIM = 18
+SEGMENT_S = 10.0  #: s of flight per scale/misalignment variable
+DRIFT_TIME_S = 360000.0  #: the chain's random walk reaches the prior 1-sigma after this
+
+
+def KAPPA(j: int = 0) -> int:
+    """Key of the scale/misalignment vector of segment ``j``."""
+    return gtsam.symbol("k", j)
 
 
 def input_matrix(accel_mean: np.ndarray, gyro_mean: np.ndarray) -> np.ndarray:
@@ -54,16 +67,16 @@ def bias_step_sigmas(noise: ImuNoiseSpec, dt: float) -> np.ndarray:
 
 
 def effective_bias_factor(k: int, accel_mean: np.ndarray, gyro_mean: np.ndarray,
-                          sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
-    """``B(k) - C(k) - U_k kappa = 0`` with 1-sigmas ``sigmas`` (6, accel then gyro)."""
+                          sigmas: np.ndarray, j: int = 0) -> gtsam.LinearContainerFactor:
+    """``B(k) - C(k) - U_k kappa_j = 0`` with 1-sigmas ``sigmas`` (6, accel then gyro)."""
     U = input_matrix(accel_mean, gyro_mean)
-    jf = gtsam.JacobianFactor(B(k), np.eye(6), C(k), -np.eye(6), KAPPA, -U, np.zeros(6),
+    jf = gtsam.JacobianFactor(B(k), np.eye(6), C(k), -np.eye(6), KAPPA(j), -U, np.zeros(6),
                               gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
     zero = gtsam.imuBias.ConstantBias()
     lin = gtsam.Values()
     lin.insert(B(k), zero)
     lin.insert(C(k), zero)
-    lin.insert(KAPPA, np.zeros(KAPPA_DIM))
+    lin.insert(KAPPA(j), np.zeros(KAPPA_DIM))
     return gtsam.LinearContainerFactor(jf, lin)
 
 
@@ -74,8 +87,15 @@ def slow_bias_between(k: int, sigmas: np.ndarray) -> gtsam.BetweenFactorConstant
 
 
 def kappa_prior(sigmas: np.ndarray) -> gtsam.PriorFactorVector:
-    return gtsam.PriorFactorVector(KAPPA, np.zeros(KAPPA_DIM),
+    return gtsam.PriorFactorVector(KAPPA(0), np.zeros(KAPPA_DIM),
                                    gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
+
+
+def kappa_between(j: int, prior_sigmas: np.ndarray, dt: float) -> gtsam.BetweenFactorVector:
+    """Random-walk step ``kappa_{j-1} -> kappa_j`` over ``dt`` s (see :data:`DRIFT_TIME_S`)."""
+    sig = np.asarray(prior_sigmas, float) * math.sqrt(dt / DRIFT_TIME_S)
+    return gtsam.BetweenFactorVector(KAPPA(j - 1), KAPPA(j), np.zeros(KAPPA_DIM),
+                                     gtsam.noiseModel.Diagonal.Sigmas(sig))
 
 
 def kappa_to_matrices(kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -155,8 +155,8 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray
     return lagged(vg), lagged(va)
 
 
-def _calibration_factors(log: FlightLog, seg: ImuSegments, cfg: GraphConfig, facs: list,
-                         sba: float, sbg: float) -> list:
+def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg: GraphConfig,
+                         facs: list, sba: float, sbg: float) -> list:
     """Factors of the estimated scale factors / misalignments (:mod:`.imu_calibration`) appended to
     ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
     start-up bias prior goes on the slow bias ``c(0)``."""
@@ -171,15 +171,20 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, cfg: GraphConfig, fac
     facs[0].append(ic.kappa_prior(sig_k))
     sig0 = np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]
     facs[0].append(gtsam.PriorFactorConstantBias(ic.C(0), zero, gtsam.noiseModel.Diagonal.Sigmas(sig0)))
+    seg_j = np.floor((kf_t - kf_t[0]) / ic.SEGMENT_S + 1e-9).astype(int)
     values = []
     for k in range(len(facs)):
-        facs[k].append(ic.effective_bias_factor(k, f_mean[k], w_mean[k], ic.bias_step_sigmas(noise, T[k])))
-        if k > 0:
-            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(noise, T[k - 1])))
+        j = int(seg_j[k])
         v = gtsam.Values()
         v.insert(ic.C(k), zero)
-        if k == 0:
-            v.insert(ic.KAPPA, np.zeros(ic.KAPPA_DIM))
+        if k == 0 or j != seg_j[k - 1]:
+            v.insert(ic.KAPPA(j), np.zeros(ic.KAPPA_DIM))
+            if k > 0:
+                facs[k].append(ic.kappa_between(j, sig_k, ic.SEGMENT_S))
+        facs[k].append(ic.effective_bias_factor(k, f_mean[k], w_mean[k],
+                                                ic.bias_step_sigmas(noise, T[k]), j))
+        if k > 0:
+            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(noise, T[k - 1])))
         values.append(v)
     return values
 
@@ -293,7 +298,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     sbg = cfg.prior_gyro_bias_sigma or noise.gyro_bias_sigma
     extra_values: list = []
     if calib:
-        extra_values = _calibration_factors(log, seg, cfg, facs, sba, sbg)
+        extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)
     else:
         facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
     n_pos = n_vel = 0

@@ -50,7 +50,7 @@ def test_effective_bias_factor_error_and_derivative():
         v = gtsam.Values()
         v.insert(B(4), gtsam.imuBias.ConstantBias(b[:3], b[3:]))
         v.insert(ic.C(4), gtsam.imuBias.ConstantBias(c[:3], c[3:]))
-        v.insert(ic.KAPPA, kap)
+        v.insert(ic.KAPPA(0), kap)
         return v
 
     r = (b - c - ic.input_matrix(f_m, w_m) @ kap) / sig
@@ -101,8 +101,8 @@ def test_estimated_scale_misalignment_is_consistent():
             for f in fs:
                 g.add(f)
         v = gtsam.LevenbergMarquardtOptimizer(g, p.initial_values()).optimize()
-        P = gtsam.Marginals(g, v).marginalCovariance(ic.KAPPA)
-        d = v.atVector(ic.KAPPA) - kappa
+        P = gtsam.Marginals(g, v).marginalCovariance(ic.KAPPA(0))
+        d = v.atVector(ic.KAPPA(0)) - kappa
         nees.append(float(d @ np.linalg.solve(P, d)))
         assert np.sqrt(P[8, 8]) < 0.8 * 3e-3  # K_g[2, 2]: the flight turns about body z
     assert np.mean(nees) < chi2.ppf(0.999, 18 * 3) / 3
