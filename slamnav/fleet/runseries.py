@@ -115,20 +115,43 @@ def nis_arrays(result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t[ok], nis[ok], dof[ok].astype(np.int64)
 
 
+def _evaluated_rows(est: Trajectory, truth: Trajectory) -> np.ndarray:
+    """The estimate rows :func:`slamnav.eval.align.match_truth` evaluates (inside the truth's
+    span and outside its gaps), without interpolating the truth at all of them."""
+    from ..eval.align import TIME_TOLERANCE_S, in_truth_gap
+    keep = np.flatnonzero((est.t >= truth.t[0] - TIME_TOLERANCE_S)
+                          & (est.t <= truth.t[-1] + TIME_TOLERANCE_S))
+    keep = keep[~in_truth_gap(truth.t, est.t[keep])]
+    if keep.size == 0:
+        raise SlamnavError(f"estimate [{est.t[0]:.3f}, {est.t[-1]:.3f}] s does not overlap the "
+                           f"truth [{truth.t[0]:.3f}, {truth.t[-1]:.3f}] s")
+    return keep
+
+
 def run_series(truth: Trajectory, result, *, max_rate_hz: float = MAX_RATE_HZ) -> RunSeries:
-    """The series of ``result`` (a RunResult) against ``truth``; see the module docstring."""
-    from ..eval.errors import nav_errors
+    """The series of ``result`` (a RunResult) against ``truth``; see the module docstring.
+
+    The errors are linear interpolations, at the (thinned) evaluation epochs, of the errors at
+    the estimate's own epochs; only the two estimate epochs around each evaluation epoch are
+    compared with the truth (the same numbers as evaluating every epoch, ~20x less work at a
+    200 Hz output)."""
+    from ..eval.align import interpolate_trajectory
+    from ..eval.errors import nav_errors_matched
     est = result.trajectory
-    err = nav_errors(est, truth)
-    E = np.hstack([err.dp_n, err.dv_n, err.dtheta_n])
+    keep = _evaluated_rows(est, truth)
+    t_err = est.t[keep]
     if est.cov_t is not None:
-        k = (est.cov_t >= err.t[0]) & (est.cov_t <= err.t[-1])
+        k = (est.cov_t >= t_err[0]) & (est.cov_t <= t_err[-1])
         t_all, P_all = est.cov_t[k], est.nav_cov[k]
         sel = thin_epochs(t_all, max_rate_hz)
         t, P = t_all[sel], P_all[sel]
     else:
-        sel = thin_epochs(err.t, max_rate_hz)
-        t, P = err.t[sel], None
+        sel = thin_epochs(t_err, max_rate_hz)
+        t, P = t_err[sel], None
+    j = np.clip(np.searchsorted(t_err, t), 0, t_err.size - 1)
+    rows = keep[np.unique(np.concatenate([j, np.maximum(j - 1, 0)]))]
+    err = nav_errors_matched(est, rows, interpolate_trajectory(truth, est.t[rows]))
+    E = np.hstack([err.dp_n, err.dv_n, err.dtheta_n])
     e = np.column_stack([np.interp(t, err.t, E[:, j]) for j in range(9)])
     nan = np.full(t.size, np.nan)
     if P is not None:

@@ -108,3 +108,25 @@ def test_round_trip_on_disk(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"not an npz")
     with pytest.raises(SlamnavError, match="unreadable"):
         read_run_series(tmp_path / "bad.npz")
+
+
+def test_errors_equal_the_interpolated_full_evaluation():
+    """Comparing only the estimate epochs around each evaluation epoch with the truth gives
+    the same series as evaluating every epoch (nav_errors) and interpolating, also with
+    evaluation epochs between estimate epochs and a gap in the truth."""
+    from slamnav.eval.errors import nav_errors
+    full_truth = _truth(3001, 100.0)
+    truth = full_truth.select(np.r_[0:1200, 1400:3001])  # a 2 s truth gap
+    rng = np.random.default_rng(3)
+    est = _estimate(full_truth)  # has epochs inside the truth's gap
+    lla = est.lla + 1e-7 * rng.normal(size=est.lla.shape)
+    cov_t = np.sort(rng.uniform(est.t[0], est.t[-1], 700))  # off the estimate's epochs
+    est = Trajectory(t=est.t, lla=lla, vel_n=est.vel_n + 0.1 * rng.normal(size=est.vel_n.shape),
+                     q_nb=est.q_nb, cov_t=cov_t,
+                     nav_cov=np.broadcast_to(np.diag(SIG ** 2), (cov_t.size, 9, 9)))
+    rs = run_series(truth, _result(est), max_rate_hz=25.0)
+    full = nav_errors(est, truth)
+    E = np.hstack([full.dp_n, full.dv_n, full.dtheta_n])
+    expect = np.column_stack([np.interp(rs.t, full.t, E[:, j]) for j in range(9)])
+    np.testing.assert_allclose(rs.err, expect, rtol=0, atol=1e-12)
+    assert rs.t.size > 100 and full.t.size < len(est)  # the gap's epochs were left out
