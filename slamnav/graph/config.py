@@ -96,9 +96,9 @@ class GraphConfig:
     #: 0.5 mrad (the EKF's rule for its consider-noise)
     unmodelled_gyro_misalign_mrad: float = -1.0
     unmodelled_accel_misalign_mrad: float = -1.0
-    #: opt-in: estimate the IMU's scale factors and misalignments (one 18-vector; effective bias
-    #: = slow bias + K u per interval, docs/graph.md) with the same prior sigmas as above; batch
-    #: and isam2 (not fixed-lag); excludes unmodelled_imu_errors
+    #: opt-in: estimate the IMU's scale factors and misalignments (an 18-vector per 10 s,
+    #: chained; effective bias = slow bias + K u per interval, docs/graph.md) with the same prior
+    #: sigmas as above; batch and isam2 (not fixed-lag); excludes unmodelled_imu_errors
     estimate_imu_scale_misalignment: bool = False
 
     def __post_init__(self):
