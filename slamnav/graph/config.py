@@ -74,7 +74,7 @@ class GraphConfig:
     #: iSAM2 wildfire threshold of the back-substitution (the online estimate of old states may
     #: lag by up to this; the final smoothed solution is fully back-substituted). The re-
     #: eliminated top of the tree (which holds each new keyframe) is always solved; 1.0 stops
-    #: the propagation into untouched old subtrees: 0.3x fewer CPU-seconds in the one-hour
+    #: the propagation into untouched old subtrees: ~30 % fewer CPU-seconds in the 1800 s
     #: loop than 0.01 at +0.3 % causal RMS (docs/graph.md)
     isam2_wildfire_threshold: float = 1.0
     #: forced relinearisation updates at the end of an iSAM2 run (the final smoothed solution)
@@ -89,6 +89,13 @@ class GraphConfig:
     #: the same when landmarks are in the graph (each query passes the big landmark clique:
     #: ~30 ms), with pose/velocity blocks without cross-covariance
     landmark_covariance_interval_s: float = 1.0
+    #: online solvers (isam2, fixed-lag): at most this many landmarks tracked at a time, a
+    #: landmark being active while observed within the last ``landmark_online_window_s``; the
+    #: landmarks in view form one dense separator of the incremental Bayes tree, so an update
+    #: costs ~(3 x active)^3 (survey_grid: ~270 active, ~2 s per update). 0 = no cap. Batch
+    #: uses every landmark
+    landmark_online_max_active: int = 40
+    landmark_online_window_s: float = 5.0
     #: opt-in: widen the bias random walk where the IMU input changes by what the unmodelled
     #: scale factors and misalignments move the effective bias (docs/graph.md)
     unmodelled_imu_errors: bool = False
@@ -140,6 +147,10 @@ class GraphConfig:
             bad("landmark_min_interval_s", "must be >= 0")
         if not self.landmark_covariance_interval_s >= 0:
             bad("landmark_covariance_interval_s", "must be >= 0")
+        if not (isinstance(self.landmark_online_max_active, int) and self.landmark_online_max_active >= 0):
+            bad("landmark_online_max_active", "must be an integer >= 0 (0 = no cap)")
+        if not (math.isfinite(self.landmark_online_window_s) and self.landmark_online_window_s > 0):
+            bad("landmark_online_window_s", "must be a finite number > 0")
         if not self.covariance_interval_s >= 0:
             bad("covariance_interval_s", "must be >= 0")
         if not (self.lm_max_iterations >= 1 and self.isam2_relinearize_skip >= 1):

@@ -119,8 +119,9 @@ class IncrementalEstimator:
             raise EstimatorError("fixed-lag cannot estimate the IMU scale factors/misalignments "
                                  "(a variable shared by every keyframe); use batch or isam2")
         wall0 = time.perf_counter()
-        lmb = LandmarkBuilder(log.landmarks, cfg) if (cfg.use_landmarks and log.landmarks) else None
-        prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None)
+        lmb = (LandmarkBuilder(log.landmarks, cfg, online=True)
+               if (cfg.use_landmarks and log.landmarks) else None)
+        prob = build_problem(log, cfg, landmark_epochs(log, cfg, online=True) if lmb else None)
         if lmb is not None:
             lmb.attach(prob)
         K = prob.n

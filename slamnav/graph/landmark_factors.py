@@ -27,6 +27,7 @@ from ..types import ANONYMOUS, LM_PIXEL, LM_RANGE_BEARING, FlightLog, LandmarkMa
 from .config import GraphConfig
 from .factors import gaussian, kernel_weight, robust
 from .keys import L, X
+from .landmark_admission import admission_masks
 
 _TOL = 1e-6
 
@@ -40,9 +41,20 @@ def used_mask(o, cfg: GraphConfig) -> np.ndarray:
     return keep
 
 
-def landmark_epochs(log: FlightLog, cfg: GraphConfig) -> np.ndarray:
+def used_masks(obs_sets, cfg: GraphConfig, online: bool = False) -> list[np.ndarray]:
+    """:func:`used_mask` of each set; ``online`` (isam2, fixed-lag) also applies the causal cap
+    on active landmarks (``landmark_online_max_active``, :mod:`.landmark_admission`)."""
+    masks = [used_mask(o, cfg) for o in obs_sets]
+    if online:
+        masks = admission_masks([o.t for o in obs_sets], [o.landmark_id for o in obs_sets], masks,
+                                cfg.landmark_online_max_active, cfg.landmark_online_window_s)
+    return masks
+
+
+def landmark_epochs(log: FlightLog, cfg: GraphConfig, online: bool = False) -> np.ndarray:
     """Epochs with used landmark observations (they become keyframes)."""
-    ts = [o.t[used_mask(o, cfg)] for o in log.landmarks if len(o)]
+    sets = [o for o in log.landmarks if len(o)]
+    ts = [o.t[m] for o, m in zip(sets, used_masks(sets, cfg, online))]
     return np.unique(np.concatenate(ts)) if ts else np.zeros(0)
 
 
@@ -58,30 +70,34 @@ def bearing_range_measurement(p_b: np.ndarray, cov_b: np.ndarray):
 class LandmarkBuilder:
     """Turns landmark observations into variables and factors in keyframe order."""
 
-    def __init__(self, obs_sets, cfg: GraphConfig):
+    def __init__(self, obs_sets, cfg: GraphConfig, online: bool = False):
         self.obs_sets = tuple(obs_sets)
         self.cfg = cfg
+        self.online = online
         self.initialized: dict[int, int] = {}  # landmark id -> key
         self.pending: dict[int, list] = defaultdict(list)
         self.by_k: dict[int, list] = defaultdict(list)
         self.records: list = []  # (t, factor, cov, kind)
         self.counters = {"landmark_factors": 0, "landmarks": 0, "landmark_obs_anonymous_dropped": 0,
                          "landmark_obs_outside_graph": 0, "landmark_obs_untriangulated": 0,
-                         "landmark_obs_thinned": 0}
+                         "landmark_obs_thinned": 0, "landmark_obs_over_online_cap": 0}
         self._kf_t = None
 
     def attach(self, prob) -> None:
         kf_t = prob.kf_t
         self._kf_t = kf_t
+        masks = used_masks(self.obs_sets, self.cfg, self.online)
         for si, o in enumerate(self.obs_sets):
             k = np.clip(np.searchsorted(kf_t, o.t), 0, kf_t.size - 1)
             km = np.clip(k - 1, 0, kf_t.size - 1)
             k = np.where(np.abs(kf_t[km] - o.t) < np.abs(kf_t[k] - o.t), km, k)
             ok = np.abs(kf_t[k] - o.t) <= _TOL
             anon = np.asarray(o.landmark_id) == ANONYMOUS
-            use = used_mask(o, self.cfg)
+            thin = used_mask(o, self.cfg)
+            use = masks[si]
             self.counters["landmark_obs_anonymous_dropped"] += int(anon.sum())
-            self.counters["landmark_obs_thinned"] += int((~use & ~anon).sum())
+            self.counters["landmark_obs_thinned"] += int((~thin & ~anon).sum())
+            self.counters["landmark_obs_over_online_cap"] += int((thin & ~use).sum())
             self.counters["landmark_obs_outside_graph"] += int((use & ~ok).sum())
             for i in np.flatnonzero(ok & use):
                 self.by_k[int(k[i])].append((si, int(i)))
