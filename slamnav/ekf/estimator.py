@@ -73,6 +73,7 @@ class EkfEstimator:
         values = {"wall_time_s": wall, "imu_rate_hz": float(1.0 / np.median(np.diff(t))),
                   "realtime_factor": float((t[-1] - t[align.k0]) / max(wall, 1e-9)),
                   "n_states": float(layout.n), "n_noise_inputs": float(layout.n_noise),
+                  "n_consider_states": float(layout.n_consider),
                   "state_blocks": "+".join(layout.names()), "alignment": align.method}
         diag = RunDiagnostics(counters=counters, values=values, series=_series(fwd), events=events)
         note = (f"IMU rate ({values['imu_rate_hz']:.1f} Hz) from the alignment epoch t="

@@ -69,6 +69,7 @@ def test_outputs_complete_and_finite(paper_runs):
     assert d.series["gnss_innovation_pos"].values.shape[1] == 3
     assert d.counters["gnss_used"] + d.counters["gnss_rejected"] == len(log.gnss)
     assert d.values["n_states"] == 25 and d.values["n_noise_inputs"] == 21
+    assert d.values["n_consider_states"] == 6  # the gyro non-orthogonality (Schmidt)
 
 
 def test_paper_claims_reduced(paper_runs):
