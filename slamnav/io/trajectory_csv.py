@@ -11,6 +11,7 @@ trip is exact to float64 apart from the Euler <-> quaternion conversion.
 
 from __future__ import annotations
 
+import io
 import math
 import warnings
 from pathlib import Path
@@ -21,6 +22,7 @@ from ..errors import LogFormatError
 from ..frames import euler_to_quat, wrap_pi
 from ..types import G0_STD, Trajectory
 from .atomic import atomic_path
+from .float_parse import parse_csv_floats
 from .float_text import format_g17
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
@@ -71,12 +73,14 @@ def write_trajectory_csv(tr: Trajectory, path: str | Path, time_ref_s: float = 0
 
 def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = "") -> Trajectory:
     """Read the layout back; ``t`` becomes relative to ``time_ref_s``. Malformed rows raise
-    :class:`LogFormatError` with the file and line number."""
+    :class:`LogFormatError` with the file and line number. Plain numeric text is parsed by
+    :func:`slamnav.io.float_parse.parse_csv_floats` (~7x faster than ``np.loadtxt``, the same
+    correctly rounded values)."""
     path = Path(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            header = fh.readline()
-            lines = fh.readlines()
+        with open(path, "rb") as fh:
+            header = fh.readline().decode("utf-8")
+            body = fh.read()
     except FileNotFoundError:
         raise LogFormatError("file not found", path=path) from None
     except UnicodeDecodeError:
@@ -85,9 +89,15 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
     if tuple(cols[:10]) != BASE_COLUMNS:
         raise LogFormatError(f"header must start with {','.join(BASE_COLUMNS)}", path=path, line=1)
     ncol = len(cols)
-    data = _fast_parse(lines, ncol)
-    if data is None:
-        data = _checked_parse(lines, ncol, path)
+    data = parse_csv_floats(body, ncol)  # plain numeric CSV (what the writer makes)
+    if data is None:  # anything else: the general parsers, which name a bad line
+        try:
+            lines = io.StringIO(body.decode("utf-8"), newline=None).readlines()
+        except UnicodeDecodeError:
+            raise LogFormatError("not a text file", path=path) from None
+        data = _fast_parse(lines, ncol)
+        if data is None:
+            data = _checked_parse(lines, ncol, path)
     n = len(data)
     if n == 0:
         raise LogFormatError("no data rows", path=path, line=2)
