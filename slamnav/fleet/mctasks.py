@@ -137,9 +137,10 @@ def run_seed(scenario_text: str, scenario_source: str, seed: int, duration_s: fl
 
 def _profile(phases: dict[str, float], t_wall0: float, cpu0: float) -> dict:
     """Where the task's time went: ``phases`` (s), the task's wall-clock start/end
-    (``time.time``, comparable across processes on one machine), its CPU seconds, the worker
-    process, when that process started and how many tasks it has run (1 = this task paid the
-    imports and the numba cache loads)."""
+    (``time.time``, comparable across processes on one machine), the worker process's CPU
+    seconds meanwhile (all its threads, Dask's own included), its pid, when that process
+    started and how many tasks it has run (1 = this task paid the imports and the numba
+    cache loads)."""
     import os
     return {"phases": dict(phases), "t_start": t_wall0, "t_end": time.time(),
             "cpu_s": time.process_time() - cpu0, "pid": os.getpid(),
