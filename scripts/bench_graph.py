@@ -81,6 +81,13 @@ def compare(a):
               f"outage max [{om}] m ({ratio} vs {base[0]})", flush=True)
 
 
+def _cpu_s() -> float:
+    """User + system CPU seconds of this process (less sensitive than wall time to the other
+    jobs sharing the machine's cores)."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def _rss_mb() -> float:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
@@ -141,13 +148,14 @@ def speed(a):
 
         th = threading.Thread(target=sample, daemon=True)
         th.start()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu_s()
         r = get_estimator(name).run(log, default_config(), Progress())
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, _cpu_s() - c0
         stop.set()
         th.join()
         lat = r.diagnostics.latencies_s
-        msg = f"  {name:10s} wall {wall:7.1f} s  ({log.duration_s / wall:6.1f}x real time)"
+        msg = (f"  {name:10s} wall {wall:7.1f} s  ({log.duration_s / wall:6.1f}x real time; CPU "
+               f"{cpu:.1f} s, {log.duration_s / cpu:.1f}x)  load {os.getloadavg()[0]:.1f}")
         if lat is not None:
             msg += (f"  latency median {np.median(lat) * 1e3:.2f} ms p95 "
                     f"{np.percentile(lat, 95) * 1e3:.2f} ms max {lat.max() * 1e3:.1f} ms")

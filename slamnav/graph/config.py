@@ -92,9 +92,10 @@ class GraphConfig:
     #: online solvers (isam2, fixed-lag): at most this many landmarks tracked at a time, a
     #: landmark being active while observed within the last ``landmark_online_window_s``; the
     #: landmarks in view form one dense separator of the incremental Bayes tree, so an update
-    #: costs ~(3 x active)^3 (survey_grid: ~270 active, ~2 s per update). 0 = no cap. Batch
+    #: costs ~(3 x active)^3 (survey_grid: ~270 active, ~2 s per update; 40: 0.8x real time,
+    #: 20: 2.5x, in CPU seconds, docs/graph.md). 0 = no cap. Batch
     #: uses every landmark
-    landmark_online_max_active: int = 40
+    landmark_online_max_active: int = 20
     landmark_online_window_s: float = 5.0
     #: opt-in: widen the bias random walk where the IMU input changes by what the unmodelled
     #: scale factors and misalignments move the effective bias (docs/graph.md)

@@ -86,36 +86,24 @@ def fill_imu_rate(frame: TangentFrame, s: KeyframeStates, seg: ImuSegments, imu:
     counts = np.diff(seg.start)
     L = int(counts.max()) if n_int else 0
     Om = frame.omega_ie_n0
-    # intervals by decreasing sample count: the ones still integrating at a step are a prefix
-    order = np.argsort(-counts, kind="stable")
-    n_at = np.searchsorted(-counts[order], -np.arange(L), side="left")  # counts > step
-    start = seg.start[:-1][order]
-    g = frame.gravity_n0(s.p[:-1])[order]
-    R = s.R[:-1][order]
-    p = s.p[:-1][order]
-    v = s.v[:-1][order]
-    # per piece, vectorised once: bias-corrected inputs, gyro and Earth-rate rotations
-    iv = seg.interval
-    dt_all = seg.dt
-    f_all = imu.accel[seg.sample] - s.ba[iv]
-    G_all = frames.so3_exp((imu.gyro[seg.sample] - s.bg[iv]) * dt_all[:, None])
-    E_all = frames.so3_exp(-Om[None, :] * dt_all[:, None])
-    P = dt_all.size
+    g = frame.gravity_n0(s.p[:-1])
+    R = s.R[:-1].copy()
+    p = s.p[:-1].copy()
+    v = s.v[:-1].copy()
+    P = seg.dt.size
     oR, op, ov = np.empty((P, 3, 3)), np.empty((P, 3)), np.empty((P, 3))
     for step in range(L):
-        n = int(n_at[step])
-        m = start[:n] + step
-        Ra, pa, va = R[:n], p[:n], v[:n]
-        oR[m], op[m], ov[m] = Ra, pa, va
-        dt = dt_all[m][:, None]
-        a = np.einsum("nij,nj->ni", Ra, f_all[m]) + g[:n] - 2.0 * np.cross(Om, va)
-        p[:n] = pa + va * dt + 0.5 * a * dt * dt
-        v[:n] = va + a * dt
-        R[:n] = E_all[m] @ Ra @ G_all[m]
-    # back to interval order (for the end-of-interval mismatch below)
-    inv = np.empty_like(order)
-    inv[order] = np.arange(order.size)
-    R, p, v = R[inv], p[inv], v[inv]
+        act = np.flatnonzero(counts > step)
+        m = seg.start[act] + step
+        oR[m], op[m], ov[m] = R[act], p[act], v[act]
+        dt = seg.dt[m][:, None]
+        w = imu.gyro[seg.sample[m]] - s.bg[act]
+        f = imu.accel[seg.sample[m]] - s.ba[act]
+        Ra = R[act]
+        a = np.einsum("nij,nj->ni", Ra, f) + g[act] - 2.0 * np.cross(Om, v[act])
+        p[act] = p[act] + v[act] * dt + 0.5 * a * dt * dt
+        v[act] = v[act] + a * dt
+        R[act] = frames.so3_exp(-Om * dt) @ Ra @ frames.so3_exp(w * dt)
     t = np.r_[seg.t0, s.t[-1]]
     if not blend:
         return t, np.concatenate([oR, s.R[-1:]]), np.vstack([op, s.p[-1:]]), np.vstack([ov, s.v[-1:]])
