@@ -141,7 +141,7 @@ class IncrementalEstimator:
         zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
         prev = None
         lm_stamp: dict[int, float] = {}
-        lm_dropped = 0
+        lm_dropped = lm_unfixed = 0
         arm = prob.lever_arm_b
         with progress.task(f"graph: {self.name}", total=K, unit="kf") as task:
             for k in range(K):
@@ -169,12 +169,15 @@ class IncrementalEstimator:
                     stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
                 if lmb is not None:
                     new_l, lf = lmb.process(k, R, p)
+                    if kind == "fixed-lag":
+                        n0 = len(lf)
+                        lf = [f for f in lf if self._inside_window(f, lm_stamp, kf_t, k, cfg)]
+                        lm_dropped += n0 - len(lf)  # a variable of it has left the window
+                        new_l, lf, n_bad = self._fixable_landmarks(new_l, lf, lm_stamp)
+                        lm_unfixed += n_bad
                     for key, pt in new_l.items():
                         vals.insert(key, pt)
                     for f in lf:
-                        if kind == "fixed-lag" and not self._inside_window(f, lm_stamp, kf_t, k, cfg):
-                            lm_dropped += 1  # a variable of it has left the window
-                            continue
                         g.add(f)
                         for key in f.keys():
                             if gtsam.Symbol(key).chr() == ord("l"):
@@ -241,6 +244,8 @@ class IncrementalEstimator:
         counters = dict(prob.counters, solver_fallbacks=fallbacks)
         if lmb is not None:
             counters.update(lmb.counters, landmark_factors_dropped_outside_window=lm_dropped)
+            if kind == "fixed-lag":
+                counters["landmarks_dropped_unconstrained_in_window"] = lm_unfixed
         lmap = None
         if kind == "isam2":
             # forced relinearisation steps with a full back-substitution first: the in-loop
@@ -301,6 +306,26 @@ class IncrementalEstimator:
                          diagnostics=RunDiagnostics(counters=counters, values=values, latencies_s=lat,
                                                     series=series, events=events),
                          output_note=note)
+
+    @staticmethod
+    def _fixable_landmarks(new_l, lf, lm_stamp):
+        """fixed-lag: a new landmark whose sightings inside the window cannot fix its 3-D
+        position (no range-bearing factor and fewer than two pixel factors: the older sightings
+        of a triangulated landmark may already have left the window) is not added; its later
+        factors are dropped too (stamped as left). Returns (new values, factors, count)."""
+        score: dict[int, int] = {}
+        for f in lf:
+            w = 2 if isinstance(f, gtsam.BearingRangeFactor3D) else 1
+            for key in f.keys():
+                if key in new_l:
+                    score[key] = score.get(key, 0) + w
+        bad = {key for key in new_l if score.get(key, 0) < 2}
+        if not bad:
+            return new_l, lf, 0
+        for key in bad:
+            lm_stamp[key] = -np.inf
+        lf = [f for f in lf if not any(key in bad for key in f.keys())]
+        return {key: v for key, v in new_l.items() if key not in bad}, lf, len(bad)
 
     @staticmethod
     def _inside_window(f, lm_stamp, kf_t, k, cfg) -> bool:

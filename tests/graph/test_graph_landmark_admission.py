@@ -89,3 +89,33 @@ def test_isam2_tracks_at_most_the_cap():
     assert r_all.diagnostics.counters["landmark_obs_over_online_cap"] == 0
     assert cnt["landmark_factors"] < r_all.diagnostics.counters["landmark_factors"]
     assert 0 < cnt["landmarks"] <= r_all.diagnostics.counters["landmarks"]
+
+
+def test_fixed_lag_skips_new_landmarks_the_window_cannot_fix():
+    """One pixel sighting leaves a landmark's depth free (gtsam: indeterminant); one range-
+    bearing sighting or two pixel sightings fix it. A skipped landmark's later factors are
+    dropped by the window test."""
+    import gtsam
+
+    from slamnav.graph.incremental import IncrementalEstimator
+    from slamnav.graph.keys import L, X
+
+    noise2, noise3 = gtsam.noiseModel.Isotropic.Sigma(2, 1.0), gtsam.noiseModel.Isotropic.Sigma(3, 1.0)
+    cal = gtsam.Cal3_S2(500.0, 500.0, 0.0, 320.0, 240.0)
+
+    def pix(k, j):
+        return gtsam.GenericProjectionFactorCal3_S2(np.array([320.0, 240.0]), noise2, X(k), L(j), cal)
+
+    def rb(k, j):
+        return gtsam.BearingRangeFactor3D(X(k), L(j), gtsam.Unit3(np.array([1.0, 0, 0])), 10.0, noise3)
+
+    new_l = {L(1): np.zeros(3), L(2): np.zeros(3), L(3): np.zeros(3)}
+    lf = [pix(5, 1), rb(5, 2), pix(4, 3), pix(5, 3)]
+    stamps: dict[int, float] = {}
+    keep, fs, n_bad = IncrementalEstimator._fixable_landmarks(new_l, lf, stamps)
+    assert n_bad == 1 and set(keep) == {L(2), L(3)}
+    assert [tuple(f.keys()) for f in fs] == [tuple(f.keys()) for f in lf[1:]]
+    cfg = default_config().graph
+    kf_t = np.arange(10.0)
+    assert not IncrementalEstimator._inside_window(pix(9, 1), stamps, kf_t, 9, cfg)
+    assert IncrementalEstimator._inside_window(pix(9, 2), stamps, kf_t, 9, cfg)
