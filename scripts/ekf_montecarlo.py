@@ -5,11 +5,14 @@ Usage::
 
     .venv/bin/python scripts/ekf_montecarlo.py [--runs 50] [--scenario paper_uav]
         [--estimator ekf] [--states paper25] [--after 30] [--duration S] [--blocks]
-        [--seed0 1000] [--consider-states gyro_misalign] [--datasheet] [--set key=value ...]
+        [--seed0 1000] [--consider-states gyro_misalign] [--legacy-belief] [--set key=value ...]
 
-``--datasheet`` tells the filter the simulated grade's data sheet (:func:`datasheet_overrides`:
-in-run bias instability, gyro and accelerometer misalignment sigmas; class-typical published
-figures, not the drawn values), which the log's noise spec has no fields for (docs/ekf.md).
+The filter is told the log's noise spec, which for simulated flights is the simulator's belief
+(``slamnav.sim.imu_errors.belief``): turn-on bias sigma, in-run instability, correlation time and
+the misalignment sigmas of the grade (class-typical figures, never the drawn values).
+``--legacy-belief`` replaces it by what the simulator told estimators before the noise spec had
+turn-on and misalignment fields (:func:`legacy_belief`: the turn-on sigma as the one
+Gauss-Markov bias sigma, misalignments unknown), for before/after comparisons.
 
 Run i uses seed ``seed0 + i``. Each run simulates the scenario with its own seed (new instrument errors, noise, GNSS errors)
 and runs the estimator on the log without truth. At every covariance epoch the NEES
@@ -68,37 +71,41 @@ def nees_series(traj, truth):
     return nees(nav_errors(traj, truth), traj.nav_cov)
 
 
-def datasheet_overrides(sc) -> dict:
-    """[ekf] fields from the simulated grade's data sheet (``slamnav.sim.imu_errors`` grade
-    table, with the scenario's overrides): class-typical published magnitudes, never the values
-    drawn for a flight. The log's noise spec has no field for them."""
-    from slamnav.sim.imu_errors import magnitudes
-    mag = magnitudes(sc.imu)
-    return {"gyro_bias_instability_dph": mag.gyro_bias_instability_dph,
-            "accel_bias_instability_mg": mag.accel_bias_instability_mg,
-            "gyro_misalign_sigma_mrad": mag.gyro_misalignment_mrad,
-            "accel_misalign_sigma_mrad": mag.accel_misalignment_mrad}
+def legacy_belief(noise):
+    """The noise spec the simulator's belief gave before the turn-on / misalignment fields: the
+    turn-on sigma as the single Gauss-Markov bias sigma, no turn-on part, misalignments
+    unknown (the EKF's defaults)."""
+    import dataclasses
+    import math
+    return dataclasses.replace(
+        noise, gyro_bias_sigma=noise.gyro_bias_turn_on_sigma or noise.gyro_bias_sigma,
+        accel_bias_sigma=noise.accel_bias_turn_on_sigma or noise.accel_bias_sigma,
+        gyro_bias_turn_on_sigma=0.0, accel_bias_turn_on_sigma=0.0,
+        gyro_misalign_sigma=math.nan, accel_misalign_sigma=math.nan)
 
 
-def ekf_overrides(sc, states, consider_states=None, datasheet=False, sets=()) -> dict:
-    """The [ekf] fields of the command line: ``--states``, ``--consider-states``,
-    ``--datasheet`` (:func:`datasheet_overrides`) and ``--set KEY=VALUE`` (TOML values)."""
+def ekf_overrides(sc, states, consider_states=None, sets=()) -> dict:
+    """The [ekf] fields of the command line: ``--states``, ``--consider-states`` and
+    ``--set KEY=VALUE`` (TOML values)."""
     import tomllib
     over = {"states": states}
     if consider_states is not None:
         over["consider_states"] = consider_states
-    if datasheet:
-        over.update(datasheet_overrides(sc))
     for kv in sets:
         k, v = kv.split("=", 1)
         over[k.strip()] = tomllib.loads(f"x = {v}")["x"]
     return over
 
 
-def run_one(sc, seed, cfg, estimator, duration):
+def run_one(sc, seed, cfg, estimator, duration, legacy=False):
+    import dataclasses
     from slamnav.sim import simulate
     log = simulate(sc, seed=seed, duration_s=duration)
-    res = make_estimator(estimator).run(log.without_truth(), cfg)
+    run_log = log.without_truth()
+    if legacy:
+        run_log = run_log.replace(meta=dataclasses.replace(
+            run_log.meta, imu_noise=legacy_belief(run_log.meta.imu_noise)))
+    res = make_estimator(estimator).run(run_log, cfg)
     tr = res.trajectory
     nis = res.diagnostics.series["gnss_nis"]
     e = nav_errors(tr, log.truth)
@@ -118,21 +125,22 @@ def main() -> None:
     ap.add_argument("--seed0", type=int, default=1000, help="seed of the first run")
     ap.add_argument("--consider-states", default=None,
                     help="ekf.consider_states (default: the EkfConfig default)")
-    ap.add_argument("--datasheet", action="store_true",
-                    help="tell the filter the grade's data sheet (datasheet_overrides)")
+    ap.add_argument("--legacy-belief", action="store_true",
+                    help="tell the filter the pre-turn-on noise spec (legacy_belief)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path
     sc = load_scenario(scenario_path(args.scenario))
-    over = ekf_overrides(sc, args.states, args.consider_states, args.datasheet, args.set)
+    over = ekf_overrides(sc, args.states, args.consider_states, args.set)
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     t0 = time.perf_counter()
     nees, nis = [], []
     blk = {b: [] for b in BLOCKS}
     ct = nt = None
     for s in range(args.runs):
-        ct_s, ne, nt_s, ni, bl = run_one(sc, args.seed0 + s, cfg, args.estimator, args.duration)
+        ct_s, ne, nt_s, ni, bl = run_one(sc, args.seed0 + s, cfg, args.estimator, args.duration,
+                                        args.legacy_belief)
         if ct is None:
             ct, nt = ct_s, nt_s
         m = min(ct.size, ne.size)
@@ -158,6 +166,8 @@ def main() -> None:
           f"{M} runs, {time.perf_counter() - t0:.0f} s wall")
     if len(over) > 1:
         print(f"[ekf] overrides: {over}")
+    if args.legacy_belief:
+        print("noise spec: legacy belief (turn-on sigma as the Gauss-Markov sigma)")
     print(f"{'statistic':10s} {'dof':>4s} {'mean':>8s} {'95% bounds of the M-run mean':>30s} "
           f"{'epochs inside':>14s}")
     print(f"{'NEES nav':10s} {9:4d} {an[sel_n].mean():8.2f} {f'[{lo9:.2f}, {hi9:.2f}]':>30s} "

@@ -93,16 +93,21 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--states", default="paper25")
     ap.add_argument("--fig", default=str(ROOT / "docs" / "img" / "paper_fig1.png"))
-    ap.add_argument("--datasheet", action="store_true",
-                    help="tell the filter the grade's data sheet (ekf_montecarlo.datasheet_overrides)")
+    ap.add_argument("--legacy-belief", action="store_true",
+                    help="tell the filter the pre-turn-on noise spec (ekf_montecarlo.legacy_belief)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path, simulate
     sc = load_scenario(scenario_path("paper_uav"))
     log = simulate(sc, seed=args.seed)
-    from ekf_montecarlo import ekf_overrides
-    over = ekf_overrides(sc, args.states, None, args.datasheet, args.set)
+    from ekf_montecarlo import ekf_overrides, legacy_belief
+    if args.legacy_belief:
+        import dataclasses
+        log = log.replace(meta=dataclasses.replace(
+            log.meta, imu_noise=legacy_belief(log.meta.imu_noise)))
+        print("noise spec: legacy belief (turn-on sigma as the Gauss-Markov sigma)")
+    over = ekf_overrides(sc, args.states, None, args.set)
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     if len(over) > 1:
         print(f"[ekf] overrides: {over}")

@@ -13,6 +13,18 @@ is a class of sensor, not one part number):
 - ``consumer-mems``: TDK InvenSense ICM-20602 class (gyro noise 4 mdps/sqrt(Hz) -> 0.24
   deg/sqrt(h); accelerometer noise 100 ug/sqrt(Hz) -> 0.059 m/s/sqrt(h); zero-rate offset after
   a static calibration ~0.05 deg/s, accelerometer offset ~10 mg).
+
+What the bias figures mean: each preset gives ONE bias figure per instrument,
+``*_bias_sigma_*``, and no turn-on part (``*_bias_turn_on_*`` = 0) and no misalignment sigma
+(unknown: the estimator's default): estimators drive a first-order Gauss-Markov bias of that
+sigma (``bias_corr_time_s``) and start from it, the meaning these presets always had. The figure
+is the larger, turn-on (repeatability) one of the cited data sheet, so the presets stay
+conservative. They were not split into turn-on and in-run parts: on the real handheld walk
+(consumer MEMS, docs/ekf.md) the split consumer figures (180 deg/h turn-on, 10 deg/h in-run)
+coast 10 s without GNSS to 5.2 m where the single 180 deg/h Gauss-Markov sigma gives 0.9 m (real
+MEMS biases wander with temperature far more than a data sheet's in-run figure). A user whose
+data sheet lists both gives them explicitly (``gyro_bias_turn_on_deg_per_h``,
+``accel_bias_turn_on_mg`` with the in-run figure as ``*_bias_sigma_*``; docs/bring_your_own_flight.md).
 """
 
 from __future__ import annotations
@@ -31,7 +43,15 @@ NOISE_KEYS = (
     "bias_corr_time_s",
     "gyro_scale_sigma_ppm",
     "accel_scale_sigma_ppm",
+    "gyro_bias_turn_on_deg_per_h",
+    "accel_bias_turn_on_mg",
+    "gyro_misalign_sigma_mrad",
+    "accel_misalign_sigma_mrad",
 )
+
+#: keys a spec without a preset may leave out (scale 0, turn-on 0, misalignment unknown)
+OPTIONAL_KEYS = ("gyro_scale_sigma_ppm", "accel_scale_sigma_ppm", "gyro_bias_turn_on_deg_per_h",
+                 "accel_bias_turn_on_mg", "gyro_misalign_sigma_mrad", "accel_misalign_sigma_mrad")
 
 PRESETS = MappingProxyType({
     "navigation": MappingProxyType({
@@ -60,8 +80,9 @@ PRESETS = MappingProxyType({
 def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
     """Build an :class:`ImuNoiseSpec` from ``{"preset": NAME, <explicit keys>...}``.
 
-    Explicit keys override the preset; with no preset every key must be given. Unknown keys,
-    unknown presets and negative values raise :class:`ConfigError` naming the key."""
+    Explicit keys override the preset; with no preset every key except :data:`OPTIONAL_KEYS`
+    must be given. Unknown keys, unknown presets and negative or non-finite values raise
+    :class:`ConfigError` naming the key."""
     spec = dict(spec)
     preset = spec.pop("preset", None)
     for k in spec:
@@ -79,8 +100,7 @@ def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
             values[k] = float(v)
         except (TypeError, ValueError):
             raise ConfigError(f"{k} must be a number, got {v!r}", source=source, key=k) from None
-    missing = [k for k in NOISE_KEYS if k not in values and k not in ("gyro_scale_sigma_ppm",
-                                                                      "accel_scale_sigma_ppm")]
+    missing = [k for k in NOISE_KEYS if k not in values and k not in OPTIONAL_KEYS]
     if missing:
         raise ConfigError(f"IMU noise misses {', '.join(missing)} and names no preset",
                           source=source, key=missing[0])

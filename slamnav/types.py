@@ -70,7 +70,7 @@ def _freeze_mapping(m: Mapping | None) -> Mapping:
 
 # ----------------------------------------------------------------- IMU noise specification
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ImuNoiseSpec:
     """Stochastic model of an IMU in SI units (the filter's and the graph's belief).
 
@@ -80,46 +80,97 @@ class ImuNoiseSpec:
 
     gyro_arw: float  #: angle random walk, rad/s/sqrt(Hz) (= rad/sqrt(s))
     accel_vrw: float  #: velocity random walk, m/s^2/sqrt(Hz) (= m/s/sqrt(s))
-    gyro_bias_sigma: float  #: bias instability 1-sigma, rad/s
-    accel_bias_sigma: float  #: bias instability 1-sigma, m/s^2
+    gyro_bias_sigma: float  #: in-run bias instability 1-sigma (the Gauss-Markov part), rad/s
+    accel_bias_sigma: float  #: in-run bias instability 1-sigma (the Gauss-Markov part), m/s^2
     bias_corr_time_s: float  #: first-order Gauss-Markov correlation time (inf: random walk)
     gyro_scale_sigma: float = 0.0  #: scale-factor 1-sigma, unitless (ppm * 1e-6)
     accel_scale_sigma: float = 0.0  #: scale-factor 1-sigma, unitless
     preset: str | None = None  #: name of the preset this came from, if any
+    #: turn-on bias (bias repeatability) 1-sigma, rad/s: a random constant per power-up on top
+    #: of the Gauss-Markov part; 0: no separate constant part (the bias is the Gauss-Markov
+    #: process of ``gyro_bias_sigma`` alone, the meaning of logs written before this field)
+    gyro_bias_turn_on_sigma: float = 0.0
+    #: turn-on bias 1-sigma of the accelerometers, m/s^2 (0: see gyro_bias_turn_on_sigma)
+    accel_bias_turn_on_sigma: float = 0.0
+    #: misalignment / non-orthogonality 1-sigma of the gyro triad (off-diagonal terms), rad;
+    #: NaN: unknown (the estimator's own default applies)
+    gyro_misalign_sigma: float = math.nan
+    #: misalignment 1-sigma of the accelerometer triad, rad; NaN: unknown
+    accel_misalign_sigma: float = math.nan
 
     def __post_init__(self):
         for f in ("gyro_arw", "accel_vrw", "gyro_bias_sigma", "accel_bias_sigma",
-                  "gyro_scale_sigma", "accel_scale_sigma"):
+                  "gyro_scale_sigma", "accel_scale_sigma", "gyro_bias_turn_on_sigma",
+                  "accel_bias_turn_on_sigma"):
             v = getattr(self, f)
             if not (math.isfinite(v) and v >= 0):
                 raise DataValidationError(f"{f} must be finite and >= 0, got {v}", stream="imu_noise")
+        for f in ("gyro_misalign_sigma", "accel_misalign_sigma"):
+            v = getattr(self, f)
+            if not (math.isnan(v) or (math.isfinite(v) and v >= 0)):
+                raise DataValidationError(f"{f} must be NaN (unknown) or finite and >= 0, got {v}",
+                                          stream="imu_noise")
         if not (self.bias_corr_time_s > 0):
             raise DataValidationError(
                 f"bias_corr_time_s must be > 0, got {self.bias_corr_time_s}", stream="imu_noise")
 
+    def _key(self) -> tuple:
+        # NaN (unknown misalignment) equals NaN here, so equal specs compare equal
+        return tuple("nan" if isinstance(v, float) and math.isnan(v) else v
+                     for v in dataclasses.astuple(self))
+
+    def __eq__(self, other):
+        if not isinstance(other, ImuNoiseSpec):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self):
+        return hash(self._key())
+
+    @staticmethod
+    def gauss_markov_density(sigma: float, tau: float) -> float:
+        """Driving-noise density (unit/sqrt(s)) of a first-order Gauss-Markov process of
+        stationary 1-sigma ``sigma`` and correlation time ``tau`` s: ``sigma sqrt(2 / tau)``;
+        for a random walk (``tau`` infinite or > 1e7 s) the density that reaches ``sigma`` in
+        one hour, ``sigma / 60``."""
+        if math.isinf(tau) or tau > 1e7:
+            return sigma / math.sqrt(3600.0)
+        return sigma * math.sqrt(2.0 / tau)
+
     @property
     def gyro_bias_rw(self) -> float:
-        """Driving noise density of the gyro bias (rad/s/sqrt(s)) for the Gauss-Markov model;
-        for a random walk (infinite tau) a bias that reaches ``gyro_bias_sigma`` in 1 hour."""
-        tau = self.bias_corr_time_s
-        if math.isinf(tau) or tau > 1e7:
-            return self.gyro_bias_sigma / math.sqrt(3600.0)
-        return self.gyro_bias_sigma * math.sqrt(2.0 / tau)
+        """Driving noise density of the gyro bias (rad/s/sqrt(s)): the Gauss-Markov density of
+        the in-run instability ``gyro_bias_sigma`` (the turn-on part is constant)."""
+        return self.gauss_markov_density(self.gyro_bias_sigma, self.bias_corr_time_s)
 
     @property
     def accel_bias_rw(self) -> float:
         """Driving noise density of the accelerometer bias (m/s^2/sqrt(s)); see gyro_bias_rw."""
-        tau = self.bias_corr_time_s
-        if math.isinf(tau) or tau > 1e7:
-            return self.accel_bias_sigma / math.sqrt(3600.0)
-        return self.accel_bias_sigma * math.sqrt(2.0 / tau)
+        return self.gauss_markov_density(self.accel_bias_sigma, self.bias_corr_time_s)
+
+    @property
+    def gyro_bias_total_sigma(self) -> float:
+        """1-sigma of the whole gyro bias at power-up, rad/s: sqrt(turn_on^2 + instability^2)
+        (the initial covariance of a bias state)."""
+        return math.hypot(self.gyro_bias_turn_on_sigma, self.gyro_bias_sigma)
+
+    @property
+    def accel_bias_total_sigma(self) -> float:
+        """1-sigma of the whole accelerometer bias at power-up, m/s^2 (see gyro_bias_total_sigma)."""
+        return math.hypot(self.accel_bias_turn_on_sigma, self.accel_bias_sigma)
 
     @staticmethod
     def from_boundary_units(*, gyro_arw_deg_per_sqrt_h: float, accel_vrw_mps_per_sqrt_h: float,
                             gyro_bias_sigma_deg_per_h: float, accel_bias_sigma_mg: float,
                             bias_corr_time_s: float, gyro_scale_sigma_ppm: float = 0.0,
                             accel_scale_sigma_ppm: float = 0.0,
+                            gyro_bias_turn_on_deg_per_h: float = 0.0,
+                            accel_bias_turn_on_mg: float = 0.0,
+                            gyro_misalign_sigma_mrad: float = math.nan,
+                            accel_misalign_sigma_mrad: float = math.nan,
                             preset: str | None = None) -> "ImuNoiseSpec":
+        """From the boundary units of INTERFACES.md: deg/sqrt(h), m/s/sqrt(h), deg/h, mg, ppm,
+        mrad (misalignments; NaN = unknown)."""
         d2r = math.pi / 180.0
         return ImuNoiseSpec(
             gyro_arw=gyro_arw_deg_per_sqrt_h * d2r / 60.0,
@@ -129,10 +180,15 @@ class ImuNoiseSpec:
             bias_corr_time_s=bias_corr_time_s,
             gyro_scale_sigma=gyro_scale_sigma_ppm * 1e-6,
             accel_scale_sigma=accel_scale_sigma_ppm * 1e-6,
+            gyro_bias_turn_on_sigma=gyro_bias_turn_on_deg_per_h * d2r / 3600.0,
+            accel_bias_turn_on_sigma=accel_bias_turn_on_mg * 1e-3 * G0_STD,
+            gyro_misalign_sigma=gyro_misalign_sigma_mrad * 1e-3,
+            accel_misalign_sigma=accel_misalign_sigma_mrad * 1e-3,
             preset=preset,
         )
 
     def to_boundary_units(self) -> dict[str, float]:
+        """The inverse of :meth:`from_boundary_units` (without ``preset``)."""
         r2d = 180.0 / math.pi
         return {
             "gyro_arw_deg_per_sqrt_h": self.gyro_arw * r2d * 60.0,
@@ -142,6 +198,10 @@ class ImuNoiseSpec:
             "bias_corr_time_s": self.bias_corr_time_s,
             "gyro_scale_sigma_ppm": self.gyro_scale_sigma * 1e6,
             "accel_scale_sigma_ppm": self.accel_scale_sigma * 1e6,
+            "gyro_bias_turn_on_deg_per_h": self.gyro_bias_turn_on_sigma * r2d * 3600.0,
+            "accel_bias_turn_on_mg": self.accel_bias_turn_on_sigma / G0_STD * 1e3,
+            "gyro_misalign_sigma_mrad": self.gyro_misalign_sigma * 1e3,
+            "accel_misalign_sigma_mrad": self.accel_misalign_sigma * 1e3,
         }
 
 

@@ -53,22 +53,24 @@ class EkfConfig:
     #: largest covariance inflation factor applied at one engagement
     eps_max_inflation: float = 100.0
     # ---- instrument-error model (beyond the log's ImuNoiseSpec)
-    #: in-run bias instability driving the gyro / accelerometer bias states (1-sigma of the
-    #: Gauss-Markov part, deg/h, mg; with the log's bias_corr_time_s); the states' prior stays
-    #: the noise spec's bias sigma (turn-on + in-run). Negative: the spec's bias sigma (the
-    #: bias is then one Gauss-Markov process of that sigma); see docs/ekf.md
+    #: override of the in-run bias instability driving the gyro / accelerometer bias states
+    #: (1-sigma of the Gauss-Markov part, deg/h, mg; with the log's bias_corr_time_s); the
+    #: states' prior stays the noise spec's total bias sigma (turn-on and in-run). Negative:
+    #: the spec's in-run sigma (``*_bias_sigma``); see docs/ekf.md
     gyro_bias_instability_dph: float = -1.0
     accel_bias_instability_mg: float = -1.0
     #: random-walk time constant of scale factors / misalignments / g-dependent drifts, s
     instrument_rw_time_s: float = 3600.0
     #: initial 1-sigma of the scale factors when the noise spec gives 0, ppm
     default_scale_sigma_ppm: float = 1000.0
-    #: initial 1-sigma of the accelerometer misalignments, mrad
-    accel_misalign_sigma_mrad: float = 1.0
+    #: initial 1-sigma of the accelerometer misalignments, mrad; negative: the noise spec's
+    #: accel_misalign_sigma when known, else 1 mrad
+    accel_misalign_sigma_mrad: float = -1.0
     #: initial 1-sigma of the g-dependent gyro drift, deg/h per g (0: the gyro bias sigma)
     gyro_gdep_sigma_dph_per_g: float = 0.0
     #: consider-noise for the unmodelled gyro misalignment (non-orthogonality), mrad 1-sigma;
-    #: negative: 3 x the gyro scale-factor sigma of the noise spec, at most 0.5 mrad; 0: off
+    #: negative: the noise spec's gyro_misalign_sigma when known, else 3 x the gyro
+    #: scale-factor sigma of the noise spec, at most 0.5 mrad; 0: off
     gyro_misalign_sigma_mrad: float = -1.0
     #: consider-noise for the g-dependent gyro drift terms no state holds (1-sigma
     #: gyro_gdep_sigma_dph_per_g), see slamnav/ekf/consider.py
@@ -127,11 +129,12 @@ class EkfConfig:
             if not (math.isfinite(v) and v > 0):
                 bad(k, f"must be a finite number > 0, got {v}")
         for k in ("gnss_pos_sigma_floor_m", "gnss_vel_sigma_floor_mps", "default_scale_sigma_ppm",
-                  "accel_misalign_sigma_mrad", "gyro_gdep_sigma_dph_per_g"):
+                  "gyro_gdep_sigma_dph_per_g"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 bad(k, f"must be a finite number >= 0, got {v}")
-        for k in ("gyro_misalign_sigma_mrad", "gyro_aniso_sigma_dph_per_g2",
+        for k in ("gyro_misalign_sigma_mrad", "accel_misalign_sigma_mrad",
+                  "gyro_aniso_sigma_dph_per_g2",
                   "gyro_bias_instability_dph", "accel_bias_instability_mg"):
             if not math.isfinite(getattr(self, k)):
                 bad(k, "must be finite")

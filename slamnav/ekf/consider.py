@@ -20,14 +20,16 @@ flight: the constant level-flight part of every ``f``-proportional term is a bia
 bias states absorb it. The magnitudes come from the IMU's noise specification (``meta.imu_noise``)
 and the ``[ekf]`` configuration, never from the drawn truth:
 
-- gyro misalignment: ``ekf.gyro_misalign_sigma_mrad`` (default 3 x the gyro scale-factor sigma,
-  at most 0.5 mrad), all six off-diagonal terms;
-- g-dependent drift: ``ekf.gyro_gdep_sigma_dph_per_g`` (default the gyro bias sigma per g), the
+- gyro misalignment: ``ekf.gyro_misalign_sigma_mrad`` (default the noise spec's
+  ``gyro_misalign_sigma``; when unknown 3 x the gyro scale-factor sigma, at most 0.5 mrad), all
+  six off-diagonal terms;
+- g-dependent drift: ``ekf.gyro_gdep_sigma_dph_per_g`` (default the gyro bias's total sigma,
+  turn-on and in-run, per g), the
   nine terms except those a ``gyro_gdep*`` block estimates;
 - anisoelastic drift: ``ekf.gyro_aniso_sigma_dph_per_g2`` (default a tenth of the g-dependent
   sigma, per g^2);
-- accelerometer misalignment: ``ekf.accel_misalign_sigma_mrad`` (the prior of the estimated
-  ones) for the off-diagonal terms the ``accel_misalign`` block does not hold;
+- accelerometer misalignment: ``ekf.accel_misalign_sigma_mrad`` (default the noise spec's
+  ``accel_misalign_sigma``, else 1 mrad; the prior of the estimated ones) for the off-diagonal terms the ``accel_misalign`` block does not hold;
 - scale factors of the axes a layout does not estimate: the noise spec's scale sigmas.
 """
 
@@ -86,12 +88,39 @@ def parse_consider_states(spec: str) -> tuple[str, ...]:
     return names
 
 
+def gyro_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
+    """1-sigma (rad) of the gyro non-orthogonality terms: ``ekf.gyro_misalign_sigma_mrad`` when
+    >= 0, else the noise spec's ``gyro_misalign_sigma`` when known, else 3 x the gyro
+    scale-factor sigma, at most 0.5 mrad."""
+    if cfg.gyro_misalign_sigma_mrad >= 0:
+        return cfg.gyro_misalign_sigma_mrad * 1e-3
+    if math.isfinite(noise.gyro_misalign_sigma):
+        return noise.gyro_misalign_sigma
+    sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
+    return min(3.0 * sg, 0.5e-3)
+
+
+def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
+    """1-sigma (rad) of the accelerometer misalignments (the prior of the estimated ones and the
+    consider magnitude of the others): ``ekf.accel_misalign_sigma_mrad`` when >= 0, else the
+    noise spec's ``accel_misalign_sigma`` when known, else 1 mrad."""
+    if cfg.accel_misalign_sigma_mrad >= 0:
+        return cfg.accel_misalign_sigma_mrad * 1e-3
+    if math.isfinite(noise.accel_misalign_sigma):
+        return noise.accel_misalign_sigma
+    return DEFAULT_ACCEL_MISALIGN_RAD
+
+
+#: accelerometer misalignment 1-sigma when neither the config nor the noise spec gives one, rad
+DEFAULT_ACCEL_MISALIGN_RAD = 1.0e-3
+
+
 def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
     sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
-    s_mis = _sigma(cfg.gyro_misalign_sigma_mrad, min(3.0 * sg, 0.5e-3), 1e-3)
+    s_mis = gyro_misalign_sigma(cfg, noise)
     s_gd = (cfg.gyro_gdep_sigma_dph_per_g * DPH if cfg.gyro_gdep_sigma_dph_per_g
-            else noise.gyro_bias_sigma)
+            else noise.gyro_bias_total_sigma)
     return sg, sa, s_mis, s_gd
 
 
@@ -103,7 +132,7 @@ def build_consider_states(cfg: EkfConfig, noise: ImuNoiseSpec, par_index):
     filter is told (the same magnitudes as the consider-noise)."""
     est = set(int(i) for i in par_index)
     sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
-    s_am = cfg.accel_misalign_sigma_mrad * 1e-3
+    s_am = accel_misalign_sigma(cfg, noise)
     code, sig = [], []
     for nm in parse_consider_states(cfg.consider_states):
         typ = CONSIDER_KINDS[nm]
@@ -131,7 +160,7 @@ def build_consider(cfg: EkfConfig, noise: ImuNoiseSpec, par_index) -> ConsiderNo
     tau = float(cfg.consider_window_s)
     sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
     s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH)
-    s_am = cfg.accel_misalign_sigma_mrad * 1e-3
+    s_am = accel_misalign_sigma(cfg, noise)
     c_w = np.full((3, 3), s_mis ** 2)
     if "gyro_misalign" in kinds:  # the diagonal (scale factors) stays consider-noise
         c_w[~np.eye(3, dtype=bool)] = 0.0

@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from .config import EkfConfig
-from .consider import ConsiderNoise, build_consider, build_consider_states
+from .consider import ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states
 
 #: block name -> (first parameter index in the 18-vector, size)
 INSTRUMENT_BLOCKS = {
@@ -127,11 +127,9 @@ def parse_blocks(states: str) -> tuple[str, ...]:
 
 
 def _inrun(value: float, unit: float, sigma: float) -> float:
-    """Ratio of the in-run instability (``value`` in ``unit``; negative: ``sigma``) to the
-    spec's bias sigma: scales the spec's driving-noise density."""
-    if value < 0 or sigma <= 0:
-        return 1.0
-    return value * unit / sigma
+    """The in-run bias instability driving a bias state (SI): ``value`` in ``unit`` when
+    ``value >= 0`` (the ``ekf.*_bias_instability_*`` override), else the spec's ``sigma``."""
+    return value * unit if value >= 0 else sigma
 
 
 def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
@@ -150,9 +148,9 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
     t_rw = cfg.instrument_rw_time_s
     sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
-    sm = cfg.accel_misalign_sigma_mrad * 1e-3
+    sm = accel_misalign_sigma(cfg, noise)
     sgd = (cfg.gyro_gdep_sigma_dph_per_g * math.pi / 180.0 / 3600.0 if cfg.gyro_gdep_sigma_dph_per_g
-           else noise.gyro_bias_sigma)
+           else noise.gyro_bias_total_sigma)
     n_noise = 6
     i = 9
     for nm in names:
@@ -160,15 +158,17 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
         par_index.extend(range(i0, i0 + s))
         sl = slice(i, i + s)
         if nm == "gyro_bias":
-            sigma0[sl] = noise.gyro_bias_sigma
+            # prior: the whole bias (turn-on + in-run); driving noise: the in-run part only
+            sigma0[sl] = noise.gyro_bias_total_sigma
             decay[sl] = 1.0 / tau if gm else 0.0
-            qc[sl] = (noise.gyro_bias_rw * _inrun(cfg.gyro_bias_instability_dph, DPH,
-                                                  noise.gyro_bias_sigma)) ** 2
+            qc[sl] = noise.gauss_markov_density(
+                _inrun(cfg.gyro_bias_instability_dph, DPH, noise.gyro_bias_sigma), tau) ** 2
         elif nm == "accel_bias":
-            sigma0[sl] = noise.accel_bias_sigma
+            sigma0[sl] = noise.accel_bias_total_sigma
             decay[sl] = 1.0 / tau if gm else 0.0
-            qc[sl] = (noise.accel_bias_rw * _inrun(cfg.accel_bias_instability_mg, 1e-3 * G0_STD,
-                                                   noise.accel_bias_sigma)) ** 2
+            qc[sl] = noise.gauss_markov_density(
+                _inrun(cfg.accel_bias_instability_mg, 1e-3 * G0_STD, noise.accel_bias_sigma),
+                tau) ** 2
         else:
             sig = {"gyro_scale": sg, "gyro_scale_vertical": sg, "accel_scale": sa,
                    "accel_misalign": sm, "gyro_gdep": sgd, "gyro_gdep_vertical": sgd}[nm]

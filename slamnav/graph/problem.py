@@ -294,8 +294,10 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     has_v0 = fix[0] >= 0 and g.has_vel[fix[0]] and cfg.use_gnss_velocity
     vsig = 10.0 * cfg.prior_vel_sigma_mps if has_v0 else cfg.prior_vel_sigma_mps
     facs[0].append(fb.velocity_prior_factor(0, vs[0], np.eye(3) * vsig**2))
-    sba = cfg.prior_accel_bias_sigma or noise.accel_bias_sigma
-    sbg = cfg.prior_gyro_bias_sigma or noise.gyro_bias_sigma
+    # start-up bias prior: the whole bias (turn-on and in-run); its random walk (imu.make_params)
+    # is driven by the in-run instability alone
+    sba = cfg.prior_accel_bias_sigma or noise.accel_bias_total_sigma
+    sbg = cfg.prior_gyro_bias_sigma or noise.gyro_bias_total_sigma
     extra_values: list = []
     if calib:
         extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)

@@ -53,7 +53,8 @@ def gyrocompass(w_mean, roll: float, pitch: float) -> float:
 
 def gyrocompass_sigma(noise: ImuNoiseSpec, lat: float, duration_s: float) -> float:
     """Predicted 1-sigma heading error of gyrocompassing (rad)."""
-    rate_err = math.sqrt(noise.gyro_bias_sigma ** 2 + noise.gyro_arw ** 2 / max(duration_s, 1e-3))
+    rate_err = math.sqrt(noise.gyro_bias_total_sigma ** 2
+                         + noise.gyro_arw ** 2 / max(duration_s, 1e-3))
     horiz = OMEGA_E * abs(math.cos(lat))
     return math.inf if horiz <= 0 else math.atan2(rate_err, horiz)
 
@@ -113,7 +114,7 @@ def coarse_alignment(t, gyro, accel, gnss: GnssFixes, noise: ImuNoiseSpec, lever
     pending = False
     if static:
         roll, pitch = level(f_win.mean(axis=0))
-        tilt_sig = max(noise.accel_bias_sigma / g, 1e-4) + 2e-3
+        tilt_sig = max(noise.accel_bias_total_sigma / g, 1e-4) + 2e-3
         dur = float(t[win][-1] - t[win][0]) if w_win.shape[0] > 1 else 0.0
         hs = gyrocompass_sigma(noise, lat, dur)
         if math.degrees(hs) <= gyrocompass_max_sigma_deg:

@@ -179,8 +179,25 @@ def _noise(sec: ImuSection, source) -> ImuNoiseSpec:
         msg = str(e)
         if e.key:
             msg = msg.replace(f"[{e.key}] ", "", 1)
-        raise ConfigError(msg, source=source,
+        line = _key_line(source, e.key) if e.key else None
+        raise ConfigError(msg, source=source if line is None else f"{source}:{line}",
                           key=f"imu.noise.{e.key}" if e.key else "imu.noise") from None
+
+
+def _key_line(path, key: str) -> int | None:
+    """1-based line of the manifest where ``key = ...`` is written (the first such line after
+    ``[imu]``), or None when it cannot be found (e.g. a key the manifest leaves out)."""
+    import re
+    try:
+        lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return None
+    pat = re.compile(rf"(^|[{{,\s]){re.escape(key)}\s*=")
+    start = next((i for i, ln in enumerate(lines) if ln.strip() == "[imu]"), 0)
+    for i in range(start, len(lines)):
+        if pat.search(lines[i]):
+            return i + 1
+    return None
 
 
 def _gnss_fixes(gs: GnssStream, sec: GnssSection, t: np.ndarray, source) -> GnssFixes:

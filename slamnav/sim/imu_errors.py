@@ -20,8 +20,11 @@ Measured outputs in body FRD (all terms drawn once per flight unless marked (t))
   the LSB). Sample-time jitter is applied by the caller (values at the jittered instant).
 
 Grade presets (1-sigma of the drawn constants) are class-typical data-sheet figures; the noise
-part (ARW, VRW, turn-on bias sigma, correlation time, scale sigma) is the one of
-:mod:`slamnav.imu_presets`, so what an estimator believes matches what is drawn. Sources and the
+part (ARW, VRW, the constant bias's sigma = the preset's bias sigma, correlation time, scale
+sigma) is the one of :mod:`slamnav.imu_presets`; the in-run instability and the misalignment
+sigmas come from the table below. :func:`belief` tells estimators these statistics (constant
+part as the turn-on sigma, in-run part as the bias sigma), so what an estimator believes matches
+what is drawn. Sources and the
 caveats are in ``docs/simulator.md``.
 """
 
@@ -125,18 +128,27 @@ def magnitudes(spec: ImuSpec) -> ImuErrorMagnitudes:
 
 
 def belief(spec: ImuSpec, mag: ImuErrorMagnitudes) -> ImuNoiseSpec:
-    """The noise model estimators are told: ``[imu] belief`` preset if named, else the drawn
-    magnitudes themselves (the navigation preset for a perfect IMU)."""
+    """The noise model estimators are told: ``[imu] belief`` preset if named, else the truth
+    model's own statistics (the navigation preset for a perfect IMU): the in-run Gauss-Markov
+    part (``*_bias_instability_*``, ``bias_corr_time_s``; infinite for ``bias_model =
+    "random-walk"``, whose std reaches the instability in one hour as ImuNoiseSpec's random walk)
+    as the bias sigma, the 1-sigma of the drawn constant bias as the turn-on sigma, and the
+    1-sigma of the drawn misalignments (off-diagonal) as the misalignment sigmas."""
     if spec.belief is not None:
         return ImuNoiseSpec.from_boundary_units(**NOISE_PRESETS[spec.belief], preset=spec.belief)
     if spec.grade == "perfect" and spec.errors == type(spec.errors)():
         return ImuNoiseSpec.from_boundary_units(**NOISE_PRESETS["navigation"], preset="navigation")
+    tau = math.inf if spec.bias_model == "random-walk" else mag.bias_corr_time_s
     return ImuNoiseSpec.from_boundary_units(
         gyro_arw_deg_per_sqrt_h=mag.gyro_arw_deg_per_sqrt_h,
         accel_vrw_mps_per_sqrt_h=mag.accel_vrw_mps_per_sqrt_h,
-        gyro_bias_sigma_deg_per_h=mag.gyro_bias_dph, accel_bias_sigma_mg=mag.accel_bias_mg,
-        bias_corr_time_s=mag.bias_corr_time_s, gyro_scale_sigma_ppm=mag.gyro_scale_ppm,
+        gyro_bias_sigma_deg_per_h=mag.gyro_bias_instability_dph,
+        accel_bias_sigma_mg=mag.accel_bias_instability_mg,
+        bias_corr_time_s=tau, gyro_scale_sigma_ppm=mag.gyro_scale_ppm,
         accel_scale_sigma_ppm=mag.accel_scale_ppm,
+        gyro_bias_turn_on_deg_per_h=mag.gyro_bias_dph, accel_bias_turn_on_mg=mag.accel_bias_mg,
+        gyro_misalign_sigma_mrad=mag.gyro_misalignment_mrad,
+        accel_misalign_sigma_mrad=mag.accel_misalignment_mrad,
         preset=spec.grade if spec.errors == type(spec.errors)() else None)
 
 

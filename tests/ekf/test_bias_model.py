@@ -1,0 +1,80 @@
+"""The EKF's bias model from the noise spec: the initial bias covariance holds the whole bias
+(turn-on and in-run), the Gauss-Markov driving noise the in-run instability alone, and the
+misalignment priors come from the spec when it knows them."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from slamnav.ekf.config import EkfConfig
+from slamnav.ekf.states import build_layout
+from slamnav.imu_presets import preset
+
+DPH = math.pi / 180.0 / 3600.0
+MG = 9.80665e-3
+
+
+def _split_spec():
+    """Tactical data sheet split: turn-on 1 deg/h / 1 mg, in-run 0.35 deg/h / 0.05 mg, 1 h."""
+    return dataclasses.replace(
+        preset("tactical"), gyro_bias_sigma=0.35 * DPH, accel_bias_sigma=0.05 * MG,
+        gyro_bias_turn_on_sigma=1.0 * DPH, accel_bias_turn_on_sigma=1.0 * MG,
+        gyro_misalign_sigma=0.7e-3, accel_misalign_sigma=0.3e-3)
+
+
+def test_initial_bias_sigma_is_turn_on_and_instability():
+    lay = build_layout(EkfConfig(), _split_spec())
+    g, a = lay.slice("gyro_bias"), lay.slice("accel_bias")
+    np.testing.assert_allclose(lay.sigma0[g], math.sqrt(1.0 ** 2 + 0.35 ** 2) * DPH, rtol=1e-12)
+    np.testing.assert_allclose(lay.sigma0[a], math.sqrt(1.0 ** 2 + 0.05 ** 2) * MG, rtol=1e-12)
+
+
+def test_bias_process_noise_is_the_gauss_markov_density_of_the_instability_alone():
+    lay = build_layout(EkfConfig(), _split_spec())
+    g, a = lay.slice("gyro_bias"), lay.slice("accel_bias")
+    tau = 3600.0
+    # first-order Gauss-Markov of stationary variance s^2: qc = 2 s^2 / tau, decay 1 / tau
+    np.testing.assert_allclose(lay.qc[g], 2.0 * (0.35 * DPH) ** 2 / tau, rtol=1e-12)
+    np.testing.assert_allclose(lay.qc[a], 2.0 * (0.05 * MG) ** 2 / tau, rtol=1e-12)
+    np.testing.assert_allclose(lay.decay[g], 1.0 / tau, rtol=1e-15)
+    # the stationary variance of that process (qc tau / 2) is the in-run part, not the total
+    np.testing.assert_allclose(lay.qc[a] * tau / 2.0, (0.05 * MG) ** 2, rtol=1e-12)
+    # config override of the instability: driving noise only, the prior stays the spec's total
+    lay2 = build_layout(EkfConfig(gyro_bias_instability_dph=0.1, accel_bias_instability_mg=0.0),
+                        _split_spec())
+    np.testing.assert_allclose(lay2.qc[g], 2.0 * (0.1 * DPH) ** 2 / tau, rtol=1e-12)
+    np.testing.assert_allclose(lay2.qc[a], 0.0, atol=0.0)
+    np.testing.assert_allclose(lay2.sigma0[g], lay.sigma0[g], rtol=0.0)
+
+
+def test_old_spec_without_turn_on_keeps_its_meaning():
+    """A spec without the turn-on part (old logs, the presets): one Gauss-Markov bias of the
+    spec's sigma drives the state and is its prior, as before."""
+    old = preset("tactical")
+    lay = build_layout(EkfConfig(), old)
+    g = lay.slice("gyro_bias")
+    np.testing.assert_allclose(lay.sigma0[g], 1.0 * DPH, rtol=1e-12)
+    np.testing.assert_allclose(lay.qc[g], 2.0 * (1.0 * DPH) ** 2 / 3600.0, rtol=1e-12)
+    # misalignment unknown: the filter's defaults (3 x 150 ppm gyro, 1 mrad accelerometer)
+    np.testing.assert_allclose(lay.consider_sigma0, 0.45e-3, rtol=1e-12)
+    np.testing.assert_allclose(lay.sigma0[lay.slice("accel_misalign")], 1e-3, rtol=1e-12)
+
+
+def test_misalignment_priors_from_the_spec_and_config_overrides():
+    lay = build_layout(EkfConfig(), _split_spec())
+    assert lay.n_consider == 6
+    np.testing.assert_allclose(lay.consider_sigma0, 0.7e-3, rtol=1e-12)
+    np.testing.assert_allclose(lay.sigma0[lay.slice("accel_misalign")], 0.3e-3, rtol=1e-12)
+    # the accelerometer misalignments no state holds get the same sigma as consider-noise
+    c = build_layout(EkfConfig(consider_states=""), _split_spec()).consider
+    assert c.c_af[0, 1] == pytest.approx((0.3e-3) ** 2, rel=1e-12)
+    assert c.c_w[0, 1] == pytest.approx((0.7e-3) ** 2, rel=1e-12)
+    # explicit config values win over the spec
+    lay3 = build_layout(EkfConfig(gyro_misalign_sigma_mrad=0.2, accel_misalign_sigma_mrad=2.0),
+                        _split_spec())
+    np.testing.assert_allclose(lay3.consider_sigma0, 0.2e-3, rtol=1e-12)
+    np.testing.assert_allclose(lay3.sigma0[lay3.slice("accel_misalign")], 2e-3, rtol=1e-12)
