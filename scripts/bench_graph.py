@@ -2,6 +2,7 @@
 
     .venv/bin/python scripts/bench_graph.py compare paper_uav [--seed 0] [--est ekf batch isam2]
     .venv/bin/python scripts/bench_graph.py speed [--duration 3600] [--gnss-hz 10] [--scenario NAME]
+        (e.g. --scenario survey_grid --est isam2 fixed-lag: the online solvers with landmarks)
     .venv/bin/python scripts/bench_graph.py walk [--outage 20] [--count 3] [--est ekf batch isam2]
 
 ``compare`` simulates a scenario and prints, per estimator, wall time, 3D RMS position error and
@@ -131,10 +132,12 @@ outages = [{outs}]
 def speed(a):
     if a.scenario == "racetrack":
         from slamnav.sim import loads_scenario
+        a.duration = a.duration or 3600.0
         sc = loads_scenario(long_flight_toml(a.duration, a.gnss_hz))
-    else:
+    else:  # a shipped scenario: its own length unless --duration cuts it
         sc = load_scenario(scenario_path(a.scenario))
     log = simulate(sc, seed=a.seed, duration_s=a.duration)
+    outs = _outages(log)
     print(f"{a.scenario}: {log.duration_s:.0f} s, IMU {log.imu.rate_hz:.0f} Hz, {len(log.gnss)} fixes "
           f"({len(log.gnss) / log.duration_s:.1f} Hz)")
     for name in a.est:
@@ -163,8 +166,14 @@ def speed(a):
             q = len(samples) // 4 or 1
             msg += (f"  RSS first quarter {np.mean(samples[:q]):.0f} MB, last quarter "
                     f"{np.mean(samples[-q:]):.0f} MB")
-        t, n = _errors(r.trajectory, log.truth)
-        msg += f"  rms3d {np.sqrt(np.mean(n**2)):.3f} m"
+        for label, tr in [("", r.trajectory)] + [(f"[{k}] ", v) for k, v in r.extra_trajectories.items()]:
+            t, n = _errors(tr, log.truth)
+            omax = ", ".join(f"{n[(t > o0) & (t < o1)].max():.2f}" for o0, o1 in outs)
+            msg += f"\n    {label}rms3d {np.sqrt(np.mean(n**2)):.3f} m, outage max [{omax}] m"
+        if r.diagnostics.counters.get("landmarks"):
+            msg += (f"\n    landmarks {r.diagnostics.counters['landmarks']}, factors "
+                    f"{r.diagnostics.counters['landmark_factors']}, sightings over the online cap "
+                    f"{r.diagnostics.counters.get('landmark_obs_over_online_cap', 0)}")
         phases = [(k[5:-2], v) for k, v in r.diagnostics.values.items()
                   if k.startswith("time_") and k.endswith("_s")]
         if phases:
@@ -225,7 +234,8 @@ def main() -> None:
     s = sub.add_parser("speed")
     s.add_argument("--scenario", default="racetrack")
     s.add_argument("--gnss-hz", type=float, default=10.0)
-    s.add_argument("--duration", type=float, default=3600.0)
+    s.add_argument("--duration", type=float, default=None,
+                   help="racetrack length (default 3600 s); cuts a shipped scenario")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--est", nargs="+", default=["batch", "isam2", "fixed-lag"])
     w = sub.add_parser("walk")
