@@ -11,6 +11,7 @@ position/velocity reset to the GNSS fix where there is one), so online solvers m
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ import numpy as np
 
 from .. import frames
 from ..errors import EstimatorError
-from ..types import FlightLog
+from ..types import FlightLog, ImuNoiseSpec
 from . import alignment, factors as fb, imu_calibration as ic
 from .config import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
@@ -118,6 +119,20 @@ def interval_means(log: FlightLog, seg: ImuSegments) -> tuple[np.ndarray, np.nda
     return T, w_mean, f_mean
 
 
+def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
+    """The noise spec whose bias random walk the graph uses: the whole bias (turn-on and in-run,
+    ``*_bias_total_sigma``) as the one Gauss-Markov sigma, i.e. the graph's bias model of before
+    the turn-on field. Measured on ``paper_uav`` (docs/graph.md): driving the random walk with the
+    in-run part alone doubles the default graph's NEES (46 -> 89), because the random walk also
+    absorbs the scale factors and misalignments the default graph does not model. For a spec
+    without a turn-on part this is the spec itself."""
+    if noise.gyro_bias_turn_on_sigma == 0.0 and noise.accel_bias_turn_on_sigma == 0.0:
+        return noise
+    return dataclasses.replace(noise, gyro_bias_sigma=noise.gyro_bias_total_sigma,
+                               accel_bias_sigma=noise.accel_bias_total_sigma,
+                               gyro_bias_turn_on_sigma=0.0, accel_bias_turn_on_sigma=0.0)
+
+
 def misalign_sigma(cfg_mrad: float, scale_sigma: float) -> float:
     """Misalignment 1-sigma (rad) of the unmodelled-error inflation: the configured mrad, or when
     negative 3 x the spec's scale-factor sigma, at most 0.5 mrad (the EKF's consider rule)."""
@@ -160,7 +175,7 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
     """Factors of the estimated scale factors / misalignments (:mod:`.imu_calibration`) appended to
     ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
     start-up bias prior goes on the slow bias ``c(0)``."""
-    noise = log.meta.imu_noise
+    noise = graph_bias_noise(log.meta.imu_noise)
     T, w_mean, f_mean = interval_means(log, seg)
     # the last keyframe has no interval of its own: it keeps the last interval's input
     w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
@@ -207,7 +222,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         raise EstimatorError("flight too short for a factor graph (fewer than 2 keyframes)")
     seg = split_imu(imu.t, kf_t)
     fix = fix_at_keyframes(g.t, kf_t)
-    noise = log.meta.imu_noise
+    noise = graph_bias_noise(log.meta.imu_noise)
     arm = np.asarray(log.meta.lever_arm_b, float)
     K = kf_t.size
     R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
@@ -294,8 +309,8 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     has_v0 = fix[0] >= 0 and g.has_vel[fix[0]] and cfg.use_gnss_velocity
     vsig = 10.0 * cfg.prior_vel_sigma_mps if has_v0 else cfg.prior_vel_sigma_mps
     facs[0].append(fb.velocity_prior_factor(0, vs[0], np.eye(3) * vsig**2))
-    # start-up bias prior: the whole bias (turn-on and in-run); its random walk (imu.make_params)
-    # is driven by the in-run instability alone
+    # start-up bias prior: the whole bias (turn-on and in-run); its random walk too
+    # (graph_bias_noise)
     sba = cfg.prior_accel_bias_sigma or noise.accel_bias_total_sigma
     sbg = cfg.prior_gyro_bias_sigma or noise.gyro_bias_total_sigma
     extra_values: list = []
