@@ -78,7 +78,9 @@ class GraphConfig:
     #: loop than 0.01 at +0.3 % causal RMS (docs/graph.md)
     isam2_wildfire_threshold: float = 1.0
     #: forced relinearisation updates at the end of an iSAM2 run (the final smoothed solution)
-    isam2_final_relinearizations: int = 3
+    #: (each with a full back-substitution first; 2 instead of 3: ~1.4 s less on the one-hour
+    #: flight, paper_uav smoothed 0.3773 vs 0.3771 m = batch)
+    isam2_final_relinearizations: int = 2
     #: fixed-lag smoother window length, s, and implementation "incremental" | "batch"
     fixed_lag_s: float = 5.0
     fixed_lag_kind: str = "incremental"
