@@ -94,7 +94,8 @@ def main() -> None:
     ap.add_argument("--states", default="paper25")
     ap.add_argument("--fig", default=str(ROOT / "docs" / "img" / "paper_fig1.png"))
     ap.add_argument("--legacy-belief", action="store_true",
-                    help="tell the filter the pre-turn-on noise spec (ekf_montecarlo.legacy_belief)")
+                    help="tell the filter the pre-turn-on noise spec "
+                         "(ekf_montecarlo.legacy_belief)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
     args = ap.parse_args()

@@ -24,7 +24,8 @@ conservative. They were not split into turn-on and in-run parts: on the real han
 coast 10 s without GNSS to 5.2 m where the single 180 deg/h Gauss-Markov sigma gives 0.9 m (real
 MEMS biases wander with temperature far more than a data sheet's in-run figure). A user whose
 data sheet lists both gives them explicitly (``gyro_bias_turn_on_deg_per_h``,
-``accel_bias_turn_on_mg`` with the in-run figure as ``*_bias_sigma_*``; docs/bring_your_own_flight.md).
+``accel_bias_turn_on_mg`` with the in-run figure as ``*_bias_sigma_*``;
+docs/bring_your_own_flight.md).
 """
 
 from __future__ import annotations

@@ -156,7 +156,7 @@ class ImuNoiseSpec:
 
     @property
     def accel_bias_total_sigma(self) -> float:
-        """1-sigma of the whole accelerometer bias at power-up, m/s^2 (see gyro_bias_total_sigma)."""
+        """1-sigma of the whole accelerometer bias at power-up, m/s^2 (as gyro_bias_total_sigma)."""
         return math.hypot(self.accel_bias_turn_on_sigma, self.accel_bias_sigma)
 
     @staticmethod

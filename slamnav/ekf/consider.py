@@ -29,7 +29,8 @@ and the ``[ekf]`` configuration, never from the drawn truth:
 - anisoelastic drift: ``ekf.gyro_aniso_sigma_dph_per_g2`` (default a tenth of the g-dependent
   sigma, per g^2);
 - accelerometer misalignment: ``ekf.accel_misalign_sigma_mrad`` (default the noise spec's
-  ``accel_misalign_sigma``, else 1 mrad; the prior of the estimated ones) for the off-diagonal terms the ``accel_misalign`` block does not hold;
+  ``accel_misalign_sigma``, else 1 mrad; the prior of the estimated ones) for the
+  off-diagonal terms the ``accel_misalign`` block does not hold;
 - scale factors of the axes a layout does not estimate: the noise spec's scale sigmas.
 """
 
