@@ -45,8 +45,9 @@ def _isam_params(cfg, factorization: str, noise=None) -> gtsam.ISAM2Params:
         th.insert(("x", np.r_[np.full(3, a), np.full(3, cfg.isam2_position_threshold_m)]))
         th.insert(("v", np.full(3, cfg.isam2_velocity_threshold_mps)))
         fb = cfg.isam2_bias_threshold_sigmas
-        th.insert(("b", np.r_[np.full(3, fb * max(noise.accel_bias_sigma, 1e-6)),
-                              np.full(3, fb * max(noise.gyro_bias_sigma, 1e-9))]))
+        # in sigmas of the whole bias (turn-on and in-run), the graph's bias model
+        th.insert(("b", np.r_[np.full(3, fb * max(noise.accel_bias_total_sigma, 1e-6)),
+                              np.full(3, fb * max(noise.gyro_bias_total_sigma, 1e-9))]))
         th.insert(("l", np.full(3, cfg.isam2_landmark_threshold_m)))
         if cfg.estimate_imu_scale_misalignment:
             # the slow bias c and the scale/misalignment vector k (imu_calibration) only enter
