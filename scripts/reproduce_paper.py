@@ -77,6 +77,61 @@ def free_inertial(log, k0, k1, par, method, nav0: NavState):
     return dp, dv, da
 
 
+UNAIDED = "unaided (raw instrument errors)"
+AIDED = "aided (estimates after 200 s GNSS)"
+
+
+def outage_drifts(log, t, fwd, cfg, k200, k260) -> dict:
+    """Free-inertial drift over the outage (horizontal position, vertical position, horizontal
+    velocity at its end), from the filter's state and from the true state at 200 s, with the raw
+    and with the estimated instrument errors: {start: {UNAIDED: (3,), AIDED: (3,)}}."""
+    tr = log.truth
+    nav = fwd.nav
+    ks = np.searchsorted(fwd.par_k, np.arange(t.size), side="right") - 1
+    par200 = fwd.par_hist[ks[k200]]
+    starts = (("filter@200s", NavState.from_vector(nav[k200])),
+              ("truth@200s", NavState(tr.lla[k200], tr.vel_n[k200], tr.q_nb[k200])))
+    out = {}
+    for sname, nav0 in starts:
+        out[sname] = {}
+        for label, par in ((UNAIDED, np.zeros(18)), (AIDED, par200)):
+            p, v, _th = free_inertial(log, k200, k260, par, cfg.ekf.rate_integration, nav0)
+            out[sname][label] = np.array([np.hypot(p[-1, 0], p[-1, 1]), abs(p[-1, 2]),
+                                          np.hypot(v[-1, 0], v[-1, 1])])
+    return out
+
+
+def ensemble(args, sc, cfg) -> None:
+    """Section 3 over ``args.seeds`` flights (seeds ``args.seed`` ...): the RMS over the flights
+    of the unaided and of the aided drift and their ratio — the ensemble form of "the systematic
+    errors are reduced about tenfold" (one flight's ratio is a single draw: when the raw errors of
+    a flight happen to cancel over the outage its unaided drift is small and its ratio too)."""
+    from slamnav.sim import simulate
+    rows = {}
+    for seed in range(args.seed, args.seed + args.seeds):
+        log = simulate(sc, seed=seed)
+        t, fwd, _layout, _align = run_filter(log, cfg)
+        k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
+        k260 = int(np.searchsorted(t, T_OUT1))
+        for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260).items():
+            rows.setdefault(sname, []).append((drift[UNAIDED], drift[AIDED]))
+    print(f"3. Systematic INS errors over {args.seeds} flights (seeds {args.seed}-"
+          f"{args.seed + args.seeds - 1}): free-inertial drift over the 60 s outage")
+    print(f"{'start state':12s} {'':34s} {'horiz pos m':>11s} {'vert pos m':>10s} "
+          f"{'horiz vel m/s':>13s}")
+    for sname, pairs in rows.items():
+        un = np.array([a for a, _ in pairs])
+        ai = np.array([b for _, b in pairs])
+        rms_u, rms_a = np.sqrt(np.mean(un ** 2, 0)), np.sqrt(np.mean(ai ** 2, 0))
+        per = un / ai
+        for label, vals, f in ((f"RMS {UNAIDED}", rms_u, ".2f"), (f"RMS {AIDED}", rms_a, ".2f"),
+                               ("ratio of the RMS", rms_u / rms_a, ".1f"),
+                               ("per-flight ratio: median", np.median(per, 0), ".1f"),
+                               ("per-flight ratio: minimum", per.min(0), ".1f"),
+                               ("flights with ratio >= 10", (per >= 10).sum(0), ".0f")):
+            print(f"{sname:12s} {label[:34]:34s} {vals[0]:11{f}} {vals[1]:10{f}} {vals[2]:13{f}}")
+
+
 def run_filter(log, cfg):
     seen = log.without_truth()
     t, g, a, _ = clean_imu(seen.imu.t, seen.imu.gyro, seen.imu.accel, cfg.ekf.imu_gap_factor)
@@ -98,6 +153,8 @@ def main() -> None:
                          "(ekf_montecarlo.legacy_belief)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
+    ap.add_argument("--seeds", type=int, default=0,
+                    help="only section 3, over this many flights from --seed: RMS over the flights")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path, simulate
     sc = load_scenario(scenario_path("paper_uav"))
@@ -112,6 +169,9 @@ def main() -> None:
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     if len(over) > 1:
         print(f"[ekf] overrides: {over}")
+    if args.seeds:
+        ensemble(args, sc, cfg)
+        return
     t, fwd, layout, align = run_filter(log, cfg)
     tr = log.truth
     nav = fwd.nav
@@ -186,16 +246,9 @@ def main() -> None:
           "data, raw vs estimated instrument errors")
     print(f"{'start state':12s} {'instrument errors':34s} {'horiz pos m':>11s} {'vert pos m':>10s} "
           f"{'horiz vel m/s':>13s}")
-    starts = (("filter@200s", NavState.from_vector(nav[k200])),
-              ("truth@200s", NavState(tr.lla[k200], tr.vel_n[k200], tr.q_nb[k200])))
-    for sname, nav0 in starts:
-        drift = {}
-        for label, par in (("unaided (raw instrument errors)", np.zeros(18)),
-                           ("aided (estimates after 200 s GNSS)", par_t[k200])):
-            p, v, _th = free_inertial(log, k200, k260, par, cfg.ekf.rate_integration, nav0)
-            drift[label] = (np.hypot(p[-1, 0], p[-1, 1]), abs(p[-1, 2]), np.hypot(v[-1, 0], v[-1, 1]))
-            print(f"{sname:12s} {label:34s} {drift[label][0]:11.2f} {drift[label][1]:10.2f} "
-                  f"{drift[label][2]:13.3f}")
+    for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260).items():
+        for label, d in drift.items():
+            print(f"{sname:12s} {label:34s} {d[0]:11.2f} {d[1]:10.2f} {d[2]:13.3f}")
         r = [a_ / b_ for a_, b_ in zip(*drift.values())]
         print(f"{sname:12s} {'ratio unaided / aided':34s} {r[0]:11.1f} {r[1]:10.1f} {r[2]:13.1f}")
     print("(from the filter's own state the estimated instrument errors and the state's correlated "
