@@ -98,7 +98,9 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper_uav")
     ap.add_argument("--estimator", action="append", default=None)
     ap.add_argument("--duration", type=float, default=None)
-    ap.add_argument("--out", type=Path, default=None, help="keep results here (default: temp)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="keep results here (default: a temporary folder, removed at the end: "
+                         "a 20-run pass writes ~1.5 GB)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--no-warmup", action="store_true")
     ap.add_argument("--profile", action="store_true", help="print where the time went")
@@ -148,7 +150,7 @@ def main() -> None:
               f"{mean[base_w][0] / mean[w][0]:.2f}x ({mean[base_w][1] / mean[w][1]:.2f}x "
               f"without cluster start/stop)")
     if a.out is None:
-        print(f"results kept in {root}")
+        shutil.rmtree(root, ignore_errors=True)
 
 
 if __name__ == "__main__":
