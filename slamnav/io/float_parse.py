@@ -107,27 +107,24 @@ def _scan(buf, ncol, p10, out, slow_start, slow_end, slow_at):
         k = 0
         seen = False
         long = False  # more than 19 significant digits: Python parses the field
-        while i < n and 48 <= buf[i] <= 57:
-            seen = True
-            if nd == 19:
-                long = True
-            elif nd > 0 or buf[i] != 48:
-                d = d * np.uint64(10) + np.uint64(buf[i] - 48)
-                nd += 1
-            i += 1
-        if i < n and buf[i] == 46:
-            i += 1
-            while i < n and 48 <= buf[i] <= 57:
+        frac = False  # after the decimal point: every digit kept (or leading zero) is 10^-1
+        while i < n:
+            c = buf[i]
+            if 48 <= c <= 57:
                 seen = True
                 if nd == 19:
                     long = True
-                elif nd > 0 or buf[i] != 48:
-                    d = d * np.uint64(10) + np.uint64(buf[i] - 48)
-                    nd += 1
-                    k -= 1
                 else:
-                    k -= 1
-                i += 1
+                    if nd > 0 or c != 48:
+                        d = d * np.uint64(10) + np.uint64(c - 48)
+                        nd += 1
+                    if frac:
+                        k -= 1
+            elif c == 46 and not frac:
+                frac = True
+            else:
+                break
+            i += 1
         if not seen:
             return _FAIL, nv, ns
         if i < n and (buf[i] == 101 or buf[i] == 69):
