@@ -6,6 +6,7 @@ Usage::
     .venv/bin/python scripts/ekf_montecarlo.py [--runs 50] [--scenario paper_uav]
         [--estimator ekf] [--states paper25] [--after 30] [--duration S] [--blocks]
         [--seed0 1000] [--consider-states gyro_misalign] [--legacy-belief] [--set key=value ...]
+        [--truth key=value ...]
 
 The filter is told the log's noise spec, which for simulated flights is the simulator's belief
 (``slamnav.sim.imu_errors.belief``): turn-on bias sigma, in-run instability, correlation time and
@@ -13,6 +14,10 @@ the misalignment sigmas of the grade (class-typical figures, never the drawn val
 ``--legacy-belief`` replaces it by what the simulator told estimators before the noise spec had
 turn-on and misalignment fields (:func:`legacy_belief`: the turn-on sigma as the one
 Gauss-Markov bias sigma, misalignments unknown), for before/after comparisons.
+
+``--truth KEY=VALUE`` overrides one of the simulator's ``[imu.errors]`` magnitudes (e.g.
+``gyro_misalignment_mrad=0.0``) for an ablation: which simulated error source a NEES deficit
+comes from. The belief follows (the filter is told the changed magnitude).
 
 Run i uses seed ``seed0 + i``. Each run simulates the scenario with its own seed (new instrument errors, noise, GNSS errors)
 and runs the estimator on the log without truth. At every covariance epoch the NEES
@@ -97,6 +102,17 @@ def ekf_overrides(sc, states, consider_states=None, sets=()) -> dict:
     return over
 
 
+def truth_overrides(sc, sets=()):
+    """The scenario with ``--truth KEY=VALUE`` applied to its ``[imu.errors]`` magnitudes."""
+    import dataclasses
+    kw = ekf_overrides(sc, None, None, sets)
+    kw.pop("states")
+    if not kw:
+        return sc
+    errors = dataclasses.replace(sc.imu.errors, **kw)
+    return dataclasses.replace(sc, imu=dataclasses.replace(sc.imu, errors=errors))
+
+
 def run_one(sc, seed, cfg, estimator, duration, legacy=False):
     import dataclasses
     from slamnav.sim import simulate
@@ -122,63 +138,91 @@ def main() -> None:
     ap.add_argument("--after", type=float, default=30.0, help="convergence time excluded, s")
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--blocks", action="store_true", help="per-block NEES in time windows")
-    ap.add_argument("--seed0", type=int, default=1000, help="seed of the first run")
+    ap.add_argument("--seed0", type=int, nargs="+", default=[1000],
+                    help="seed of the first run; several: one set of --runs runs each, "
+                         "reported per set and pooled")
     ap.add_argument("--consider-states", default=None,
                     help="ekf.consider_states (default: the EkfConfig default)")
     ap.add_argument("--legacy-belief", action="store_true",
                     help="tell the filter the pre-turn-on noise spec (legacy_belief)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
+    ap.add_argument("--truth", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a simulated [imu.errors] magnitude (ablation; repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path
-    sc = load_scenario(scenario_path(args.scenario))
+    sc = truth_overrides(load_scenario(scenario_path(args.scenario)), args.truth)
     over = ekf_overrides(sc, args.states, args.consider_states, args.set)
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     t0 = time.perf_counter()
+    sets = [run_set(sc, s0, args, cfg) for s0 in args.seed0]
+    wall = time.perf_counter() - t0
+    print(f"scenario {args.scenario}, estimator {args.estimator}, states {args.states}, "
+          f"consider states {cfg.ekf.consider_states!r}, {args.runs} runs per set, "
+          f"{len(sets)} set(s), {wall:.0f} s wall")
+    if len(over) > 1:
+        print(f"[ekf] overrides: {over}")
+    if args.truth:
+        print(f"simulated [imu.errors] overrides: {args.truth}")
+    if args.legacy_belief:
+        print("noise spec: legacy belief (turn-on sigma as the Gauss-Markov sigma)")
+    for s0, st in zip(args.seed0, sets):
+        report(st, f"seeds {s0}-{s0 + args.runs - 1}", args)
+    if len(sets) > 1:
+        pooled = {k: np.concatenate([trim(st[k], min(x[k].shape[1] for x in sets))
+                                     for st in sets]) for k in ("nees", "nis")}
+        m = pooled["nees"].shape[1]
+        pooled["blk"] = {b: np.concatenate([st["blk"][b][:, :m] for st in sets]) for b in BLOCKS}
+        pooled["ct"], pooled["nt"] = sets[0]["ct"][:m], sets[0]["nt"][:pooled["nis"].shape[1]]
+        report(pooled, f"pooled, {len(sets)} sets", args)
+
+
+def trim(a, m):
+    return a[:, :m]
+
+
+def run_set(sc, seed0, args, cfg) -> dict:
+    """NEES / NIS series of ``args.runs`` runs from ``seed0``: arrays (runs, epochs)."""
     nees, nis = [], []
     blk = {b: [] for b in BLOCKS}
     ct = nt = None
     for s in range(args.runs):
-        ct_s, ne, nt_s, ni, bl = run_one(sc, args.seed0 + s, cfg, args.estimator, args.duration,
+        ct_s, ne, nt_s, ni, bl = run_one(sc, seed0 + s, cfg, args.estimator, args.duration,
                                         args.legacy_belief)
         if ct is None:
             ct, nt = ct_s, nt_s
-        m = min(ct.size, ne.size)
-        nees.append(ne[:m])
+        nees.append(ne)
+        nis.append(ni)
         for b in BLOCKS:
-            blk[b].append(bl[b][:m])
-        k = min(nt.size, ni.size)
-        nis.append(ni[:k])
+            blk[b].append(bl[b])
     m = min(a.size for a in nees)
     k = min(a.size for a in nis)
-    A = np.array([a[:m] for a in nees])
-    B = np.array([a[:k] for a in nis])
-    M = args.runs
-    ct, nt = ct[:m], nt[:k]
+    return {"nees": np.array([a[:m] for a in nees]), "nis": np.array([a[:k] for a in nis]),
+            "blk": {b: np.array([a[:m] for a in v]) for b, v in blk.items()},
+            "ct": ct[:m], "nt": nt[:k]}
+
+
+def report(st, title, args) -> None:
+    """The bar's statistics of one set (or of pooled sets) and, with --blocks, the diagnosis."""
+    A, B, ct, nt = st["nees"], st["nis"], st["ct"], st["nt"]
+    M = A.shape[0]
     lo9, hi9 = chi2.ppf([0.025, 0.975], 9 * M) / M
     lo6, hi6 = chi2.ppf([0.025, 0.975], 6 * M) / M
     an, bn = A.mean(0), B.mean(0)
     sel_n, sel_i = ct >= args.after, nt >= args.after
     in_n = np.mean((an[sel_n] >= lo9) & (an[sel_n] <= hi9))
     in_i = np.mean((bn[sel_i] >= lo6) & (bn[sel_i] <= hi6))
-    print(f"scenario {args.scenario}, estimator {args.estimator}, states {args.states}, "
-          f"consider states {cfg.ekf.consider_states!r}, seeds {args.seed0}-{args.seed0 + M - 1}, "
-          f"{M} runs, {time.perf_counter() - t0:.0f} s wall")
-    if len(over) > 1:
-        print(f"[ekf] overrides: {over}")
-    if args.legacy_belief:
-        print("noise spec: legacy belief (turn-on sigma as the Gauss-Markov sigma)")
+    print(f"\n{title}: {M} runs")
     print(f"{'statistic':10s} {'dof':>4s} {'mean':>8s} {'95% bounds of the M-run mean':>30s} "
           f"{'epochs inside':>14s}")
     print(f"{'NEES nav':10s} {9:4d} {an[sel_n].mean():8.2f} {f'[{lo9:.2f}, {hi9:.2f}]':>30s} "
           f"{100 * in_n:13.1f}%")
     print(f"{'NIS gnss':10s} {6:4d} {bn[sel_i].mean():8.2f} {f'[{lo6:.2f}, {hi6:.2f}]':>30s} "
           f"{100 * in_i:13.1f}%")
-    above = np.mean(an[sel_n] > hi9)
-    print(f"NEES epochs above the upper bound: {100 * above:.1f}%, below the lower: "
-          f"{100 * np.mean(an[sel_n] < lo9):.1f}%")
+    print(f"NEES epochs above the upper bound: {100 * np.mean(an[sel_n] > hi9):.1f}%, below the "
+          f"lower: {100 * np.mean(an[sel_n] < lo9):.1f}%")
     if args.blocks:
-        bm = {b: np.array([a[:m] for a in v]).mean(0) for b, v in blk.items()}
+        bm = {b: v.mean(0) for b, v in st["blk"].items()}
         print("mean NEES per block (dof " + ", ".join(f"{b} {len(i)}" for b, i in BLOCKS.items())
               + ") and of all 9, in time windows (s):")
         print(f"{'window':>9s} " + " ".join(f"{b:>6s}" for b in BLOCKS) + f" {'all':>6s}")
@@ -187,7 +231,6 @@ def main() -> None:
             if w.any():
                 print(f"{a0:4d}-{a1:<4d} " + " ".join(f"{bm[b][w].mean():6.2f}" for b in BLOCKS)
                       + f" {an[w].mean():6.2f}")
-
 
 if __name__ == "__main__":
     main()

@@ -59,8 +59,15 @@ class EkfConfig:
     #: the spec's in-run sigma (``*_bias_sigma``); see docs/ekf.md
     gyro_bias_instability_dph: float = -1.0
     accel_bias_instability_mg: float = -1.0
-    #: random-walk time constant of scale factors / misalignments / g-dependent drifts, s
-    instrument_rw_time_s: float = 3600.0
+    #: random-walk time constant of scale factors / misalignments / g-dependent drifts: the
+    #: time in which each wanders by its prior 1-sigma, s (10 h: nearly random constants,
+    #: still one driving noise per triad; see docs/ekf.md)
+    instrument_rw_time_s: float = 36000.0
+    #: widen the bias states' prior by the level-flight part of the unestimated
+    #: f-proportional terms (g-dependent drift G_g[:, 2] g, accelerometer misalignment
+    #: M_a[:, 2] g, the vertical scale factor when not estimated): in level flight
+    #: f = (0, 0, -g0) makes each of them a constant bias (see docs/ekf.md)
+    level_bias_prior: bool = True
     #: initial 1-sigma of the scale factors when the noise spec gives 0, ppm
     default_scale_sigma_ppm: float = 1000.0
     #: initial 1-sigma of the accelerometer misalignments, mrad; negative: the noise spec's

@@ -112,6 +112,13 @@ def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     return DEFAULT_ACCEL_MISALIGN_RAD
 
 
+def gyro_gdep_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
+    """1-sigma of the g-dependent gyro drift, rad/s per g: ``ekf.gyro_gdep_sigma_dph_per_g``
+    when set, else the gyro bias's total sigma (turn-on and in-run) per g."""
+    return (cfg.gyro_gdep_sigma_dph_per_g * DPH if cfg.gyro_gdep_sigma_dph_per_g
+            else noise.gyro_bias_total_sigma)
+
+
 #: accelerometer misalignment 1-sigma when neither the config nor the noise spec gives one, rad
 DEFAULT_ACCEL_MISALIGN_RAD = 1.0e-3
 
@@ -120,9 +127,7 @@ def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
     sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     s_mis = gyro_misalign_sigma(cfg, noise)
-    s_gd = (cfg.gyro_gdep_sigma_dph_per_g * DPH if cfg.gyro_gdep_sigma_dph_per_g
-            else noise.gyro_bias_total_sigma)
-    return sg, sa, s_mis, s_gd
+    return sg, sa, s_mis, gyro_gdep_sigma(cfg, noise)
 
 
 def build_consider_states(cfg: EkfConfig, noise: ImuNoiseSpec, par_index):

@@ -32,7 +32,8 @@ import numpy as np
 from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from .config import EkfConfig
-from .consider import ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states
+from .consider import (ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states,
+                       gyro_gdep_sigma)
 
 #: block name -> (first parameter index in the 18-vector, size)
 INSTRUMENT_BLOCKS = {
@@ -132,6 +133,41 @@ def _inrun(value: float, unit: float, sigma: float) -> float:
     return value * unit if value >= 0 else sigma
 
 
+def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec, names) -> tuple:
+    """Per body axis (FRD), the variance the unestimated ``f``-proportional terms add to the
+    gyro / accelerometer bias in level flight, ``f = (0, 0, -g0)``: the g-dependent drift
+    ``G_g[a, 2]`` (1-sigma ``gyro_gdep_sigma``; axis z is held by a ``gyro_gdep*`` state when
+    the layout has one), the accelerometer misalignments ``M_a[a, 2]`` a layout never
+    estimates (x and y: ``g0 sigma_m``) and, without an ``accel_scale`` block, the vertical
+    scale factor ``g0 sigma_s`` of axis z. The consider-noise and consider states carry only
+    the load beyond level flight (``df = f - (0, 0, -g0)``), so the bias prior has to hold
+    that constant part.
+
+    Only for a *split* noise spec, one that gives the instrument's misalignment sigma apart
+    from its bias (``gyro_misalign_sigma`` / ``accel_misalign_sigma`` known, as the
+    simulator's belief does): its bias figures describe the bias alone. A single data-sheet
+    bias figure (the presets, most logs) is measured at 1 g and already holds these level
+    terms, so nothing is added. Zeros when ``ekf.level_bias_prior`` is false."""
+    vg, va = np.zeros(3), np.zeros(3)
+    if not cfg.level_bias_prior:
+        return vg, va
+    est = set()
+    for nm in names:
+        i0, s = INSTRUMENT_BLOCKS[nm]
+        est |= set(range(i0, i0 + s))
+    if cfg.consider_gyro_gdep and math.isfinite(noise.gyro_misalign_sigma):
+        vg[:] = gyro_gdep_sigma(cfg, noise) ** 2
+        if 17 in est:  # G_g[2, 2], the vertical gyro's axial term, is a state
+            vg[2] = 0.0
+    if math.isfinite(noise.accel_misalign_sigma):
+        if cfg.consider_accel_misalign:
+            va[0:2] = (G0_STD * accel_misalign_sigma(cfg, noise)) ** 2
+        if 11 not in est and cfg.consider_scale:
+            sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
+            va[2] = (G0_STD * sa) ** 2
+    return vg, va
+
+
 def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
     """The state layout of ``cfg.states`` with the stochastic model of ``noise``."""
     names = parse_blocks(cfg.states)
@@ -149,8 +185,8 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
     sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
     sm = accel_misalign_sigma(cfg, noise)
-    sgd = (cfg.gyro_gdep_sigma_dph_per_g * math.pi / 180.0 / 3600.0 if cfg.gyro_gdep_sigma_dph_per_g
-           else noise.gyro_bias_total_sigma)
+    sgd = gyro_gdep_sigma(cfg, noise)
+    lvl_g, lvl_a = level_bias_variance(cfg, noise, names)
     n_noise = 6
     i = 9
     for nm in names:
@@ -158,14 +194,19 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
         par_index.extend(range(i0, i0 + s))
         sl = slice(i, i + s)
         if nm == "gyro_bias":
-            # prior: the whole bias (turn-on + in-run); driving noise: the in-run part only
-            sigma0[sl] = noise.gyro_bias_total_sigma
-            decay[sl] = 1.0 / tau if gm else 0.0
+            # prior: the whole bias (turn-on + in-run); driving noise: the in-run part only.
+            # With a turn-on part the state does not decay: one state cannot let the in-run
+            # part decay and keep the turn-on constant, and decaying the whole covariance
+            # (e^{-2t/tau}) makes the filter lose the constant it has not yet observed; the
+            # in-run Gauss-Markov is then propagated as the random walk of its driving density
+            # 2 s^2 / tau (the same for t << tau, conservative beyond)
+            sigma0[sl] = np.sqrt(noise.gyro_bias_total_sigma ** 2 + lvl_g)
+            decay[sl] = 1.0 / tau if gm and noise.gyro_bias_turn_on_sigma == 0.0 else 0.0
             qc[sl] = noise.gauss_markov_density(
                 _inrun(cfg.gyro_bias_instability_dph, DPH, noise.gyro_bias_sigma), tau) ** 2
         elif nm == "accel_bias":
-            sigma0[sl] = noise.accel_bias_total_sigma
-            decay[sl] = 1.0 / tau if gm else 0.0
+            sigma0[sl] = np.sqrt(noise.accel_bias_total_sigma ** 2 + lvl_a)
+            decay[sl] = 1.0 / tau if gm and noise.accel_bias_turn_on_sigma == 0.0 else 0.0
             qc[sl] = noise.gauss_markov_density(
                 _inrun(cfg.accel_bias_instability_mg, 1e-3 * G0_STD, noise.accel_bias_sigma),
                 tau) ** 2
