@@ -20,7 +20,11 @@ Prints three tables and draws Fig. 1:
    the instrument errors the filter estimated during the preceding 200 s of GNSS (what its closed
    loop feeds back); same IMU data and the same initial state, so the difference is the
    systematic (instrument) error left. Ratio = unaided / aided drift at 260 s. The same from the
-   true state at 200 s is printed too (a lower bound, see the note it prints).
+   true state at 200 s is printed too (a lower bound, see the note it prints). Both again on
+   the flight's noise-free twin (the same seed without the IMU's white noise: the same drawn
+   instrument errors), which isolates the systematic part: the angle random walk's drift is
+   the same with or without calibration. ``--seeds N`` prints the RMS over N flights, with the
+   filter's own predicted drift and the angle random walk's share.
 
 Fig. 1: the latitude error and the north velocity error (the paper's x axis) of the forward
 filter against time, with its +-3 sigma bounds; the outage is shaded.
@@ -66,10 +70,13 @@ def first_time_staying(t, ok, t_end):
     return float(t[k]) if k < sel.sum() else math.nan
 
 
-def free_inertial(log, k0, k1, par, method, nav0: NavState):
+def free_inertial(log, k0, k1, par, method, nav0: NavState, imu=None):
+    """Free-inertial navigation over samples k0..k1 of ``imu`` (default the log's own) with the
+    instrument errors ``par`` removed, and its errors against the log's truth."""
     tr = log.truth
-    t = log.imu.t[k0:k1 + 1]
-    dth, dvel, dt = increments_from_rates(t, log.imu.gyro[k0:k1 + 1], log.imu.accel[k0:k1 + 1], method)
+    imu = log.imu if imu is None else imu
+    t = imu.t[k0:k1 + 1]
+    dth, dvel, dt = increments_from_rates(t, imu.gyro[k0:k1 + 1], imu.accel[k0:k1 + 1], method)
     out = mechanize(nav0, dth, dvel, dt, ImuErrorParams.from_vector(par))
     dp = geo.lla_diff_to_ned(out[:, 0:3], tr.lla[k0:k1 + 1])
     dv = out[:, 3:6] - tr.vel_n[k0:k1 + 1]
@@ -81,10 +88,30 @@ UNAIDED = "unaided (raw instrument errors)"
 AIDED = "aided (estimates after 200 s GNSS)"
 
 
-def outage_drifts(log, t, fwd, cfg, k200, k260) -> dict:
+def noise_free(sc):
+    """The scenario with the IMU's white noise (ARW, VRW) switched off: the same seed then gives
+    the same flight, the same drawn instrument errors and in-run bias, the same GNSS."""
+    import dataclasses
+    errors = dataclasses.replace(sc.imu.errors, gyro_arw_deg_per_sqrt_h=0.0,
+                                 accel_vrw_mps_per_sqrt_h=0.0)
+    return dataclasses.replace(sc, imu=dataclasses.replace(sc.imu, errors=errors))
+
+
+def arw_drift_rms(sc, T):
+    """RMS horizontal position error the gyro's angle random walk alone causes over T s of free
+    inertial flight (tilt random walk ARW W(t), position g ARW int int W: variance
+    g^2 ARW^2 T^5 / 20 per horizontal axis), m."""
+    from slamnav.sim import imu_errors
+    arw = imu_errors.magnitudes(sc.imu).gyro_arw_deg_per_sqrt_h * math.pi / 180.0 / 60.0
+    return math.sqrt(2.0) * 9.81 * arw * T ** 2.5 / math.sqrt(20.0)
+
+
+def outage_drifts(log, t, fwd, cfg, k200, k260, imu=None) -> dict:
     """Free-inertial drift over the outage (horizontal position, vertical position, horizontal
     velocity at its end), from the filter's state and from the true state at 200 s, with the raw
-    and with the estimated instrument errors: {start: {UNAIDED: (3,), AIDED: (3,)}}."""
+    and with the estimated instrument errors: {start: {UNAIDED: (3,), AIDED: (3,)}}. ``imu``:
+    the IMU data to navigate on (default the log's; the noise-free twin for the systematic
+    part)."""
     tr = log.truth
     nav = fwd.nav
     ks = np.searchsorted(fwd.par_k, np.arange(t.size), side="right") - 1
@@ -95,7 +122,7 @@ def outage_drifts(log, t, fwd, cfg, k200, k260) -> dict:
     for sname, nav0 in starts:
         out[sname] = {}
         for label, par in ((UNAIDED, np.zeros(18)), (AIDED, par200)):
-            p, v, _th = free_inertial(log, k200, k260, par, cfg.ekf.rate_integration, nav0)
+            p, v, _th = free_inertial(log, k200, k260, par, cfg.ekf.rate_integration, nav0, imu)
             out[sname][label] = np.array([np.hypot(p[-1, 0], p[-1, 1]), abs(p[-1, 2]),
                                           np.hypot(v[-1, 0], v[-1, 1])])
     return out
@@ -105,21 +132,30 @@ def ensemble(args, sc, cfg) -> None:
     """Section 3 over ``args.seeds`` flights (seeds ``args.seed`` ...): the RMS over the flights
     of the unaided and of the aided drift and their ratio — the ensemble form of "the systematic
     errors are reduced about tenfold" (one flight's ratio is a single draw: when the raw errors of
-    a flight happen to cancel over the outage its unaided drift is small and its ratio too)."""
+    a flight happen to cancel over the outage its unaided drift is small and its ratio too).
+    Twice: on the recorded IMU data (all errors, white noise included), and on its noise-free
+    twin (the same drawn instrument errors without ARW/VRW: the systematic part alone, which is
+    what GNSS calibration can reduce; the white noise's drift is the same aided or not)."""
     from slamnav.sim import simulate
     rows = {}
+    pred = []
+    sc0 = noise_free(sc)
     for seed in range(args.seed, args.seed + args.seeds):
         log = simulate(sc, seed=seed)
+        imu0 = simulate(sc0, seed=seed).imu
         t, fwd, _layout, _align = run_filter(log, cfg)
         k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
         k260 = int(np.searchsorted(t, T_OUT1))
-        for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260).items():
-            rows.setdefault(sname, []).append((drift[UNAIDED], drift[AIDED]))
+        for kind, imu in (("recorded IMU", None), ("noise-free twin", imu0)):
+            for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260, imu).items():
+                rows.setdefault((kind, sname), []).append((drift[UNAIDED], drift[AIDED]))
+        e = int(np.searchsorted(t[fwd.ep_k], T_OUT1))  # first fix after the outage
+        pred.append(fwd.P_minus[e][0, 0] + fwd.P_minus[e][1, 1])
     print(f"3. Systematic INS errors over {args.seeds} flights (seeds {args.seed}-"
           f"{args.seed + args.seeds - 1}): free-inertial drift over the 60 s outage")
-    print(f"{'start state':12s} {'':34s} {'horiz pos m':>11s} {'vert pos m':>10s} "
+    print(f"{'IMU data':16s} {'start state':12s} {'':32s} {'horiz pos m':>11s} {'vert pos m':>10s} "
           f"{'horiz vel m/s':>13s}")
-    for sname, pairs in rows.items():
+    for (kind, sname), pairs in rows.items():
         un = np.array([a for a, _ in pairs])
         ai = np.array([b for _, b in pairs])
         rms_u, rms_a = np.sqrt(np.mean(un ** 2, 0)), np.sqrt(np.mean(ai ** 2, 0))
@@ -129,7 +165,11 @@ def ensemble(args, sc, cfg) -> None:
                                ("per-flight ratio: median", np.median(per, 0), ".1f"),
                                ("per-flight ratio: minimum", per.min(0), ".1f"),
                                ("flights with ratio >= 10", (per >= 10).sum(0), ".0f")):
-            print(f"{sname:12s} {label[:34]:34s} {vals[0]:11{f}} {vals[1]:10{f}} {vals[2]:13{f}}")
+            print(f"{kind:16s} {sname:12s} {label[:32]:32s} {vals[0]:11{f}} {vals[1]:10{f}} "
+                  f"{vals[2]:13{f}}")
+    print(f"the filter's own prediction of the aided horizontal drift (RMS over the flights of "
+          f"its position sigma at 260 s): {math.sqrt(np.mean(pred)):.2f} m; the gyro's angle "
+          f"random walk alone gives {arw_drift_rms(sc, T_OUT1 - T_OUT0):.2f} m RMS over 60 s")
 
 
 def run_filter(log, cfg):
@@ -246,11 +286,16 @@ def main() -> None:
           "data, raw vs estimated instrument errors")
     print(f"{'start state':12s} {'instrument errors':34s} {'horiz pos m':>11s} {'vert pos m':>10s} "
           f"{'horiz vel m/s':>13s}")
-    for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260).items():
-        for label, d in drift.items():
-            print(f"{sname:12s} {label:34s} {d[0]:11.2f} {d[1]:10.2f} {d[2]:13.3f}")
-        r = [a_ / b_ for a_, b_ in zip(*drift.values())]
-        print(f"{sname:12s} {'ratio unaided / aided':34s} {r[0]:11.1f} {r[1]:10.1f} {r[2]:13.1f}")
+    imu0 = simulate(noise_free(sc), seed=args.seed).imu
+    for imu in (None, imu0):
+        if imu is not None:
+            print("same flight, same drawn instrument errors, IMU white noise removed:")
+        for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260, imu).items():
+            for label, d in drift.items():
+                print(f"{sname:12s} {label:34s} {d[0]:11.2f} {d[1]:10.2f} {d[2]:13.3f}")
+            r = [a_ / b_ for a_, b_ in zip(*drift.values())]
+            print(f"{sname:12s} {'ratio unaided / aided':34s} {r[0]:11.1f} {r[1]:10.1f} "
+                  f"{r[2]:13.1f}")
     print("(from the filter's own state the estimated instrument errors and the state's correlated "
           "tilt/velocity errors compensate each other, as in the closed loop; from the true state "
           "that compensation is broken, so the ratio there is a lower bound)")
