@@ -152,7 +152,8 @@ def ensemble(args, sc, cfg) -> None:
         e = int(np.searchsorted(t[fwd.ep_k], T_OUT1))  # first fix after the outage
         pred.append(fwd.P_minus[e][0, 0] + fwd.P_minus[e][1, 1])
     print(f"3. Systematic INS errors over {args.seeds} flights (seeds {args.seed}-"
-          f"{args.seed + args.seeds - 1}): free-inertial drift over the 60 s outage")
+          f"{args.seed + args.seeds - 1}): free-inertial drift over the 60 s outage "
+          f"({T_OUT0:.0f}-{T_OUT1:.0f} s; 'filter@200s' = the filter's state at its start)")
     print(f"{'IMU data':16s} {'start state':12s} {'':32s} {'horiz pos m':>11s} {'vert pos m':>10s} "
           f"{'horiz vel m/s':>13s}")
     for (kind, sname), pairs in rows.items():
@@ -168,8 +169,32 @@ def ensemble(args, sc, cfg) -> None:
             print(f"{kind:16s} {sname:12s} {label[:32]:32s} {vals[0]:11{f}} {vals[1]:10{f}} "
                   f"{vals[2]:13{f}}")
     print(f"the filter's own prediction of the aided horizontal drift (RMS over the flights of "
-          f"its position sigma at 260 s): {math.sqrt(np.mean(pred)):.2f} m; the gyro's angle "
+          f"its position sigma at {T_OUT1:.0f} s): {math.sqrt(np.mean(pred)):.2f} m; the gyro's angle "
           f"random walk alone gives {arw_drift_rms(sc, T_OUT1 - T_OUT0):.2f} m RMS over 60 s")
+
+
+def sensitivity_scenario(sc, args):
+    """paper_uav with the --gnss-vel-sigma and --longer-calibration changes (the outage times
+    T_OUT0 / T_OUT1 move with the latter)."""
+    import dataclasses
+    global T_OUT0, T_OUT1
+    if args.gnss_vel_sigma:
+        sc = dataclasses.replace(sc, gnss=dataclasses.replace(
+            sc.gnss, vel_sigma_mps=tuple(args.gnss_vel_sigma)))
+    if args.longer_calibration:
+        if not args.seeds:
+            raise SystemExit("--longer-calibration needs --seeds")
+        seg = list(sc.segment)
+        first = seg[0]
+        seg[0] = dataclasses.replace(first, duration_s=first.duration_s + args.longer_calibration)
+        seg[-1] = dataclasses.replace(first, duration_s=80.0)
+        T_OUT0, T_OUT1 = T_OUT0 + args.longer_calibration, T_OUT1 + args.longer_calibration
+        sc = dataclasses.replace(sc, segment=tuple(seg), gnss=dataclasses.replace(
+            sc.gnss, outages=((T_OUT0, T_OUT1),)))
+    if args.truth or args.gnss_vel_sigma or args.longer_calibration:
+        print(f"sensitivity run: --truth {args.truth} --gnss-vel-sigma {args.gnss_vel_sigma} "
+              f"--longer-calibration {args.longer_calibration}; outage {T_OUT0:.0f}-{T_OUT1:.0f} s")
+    return sc
 
 
 def run_filter(log, cfg):
@@ -195,9 +220,20 @@ def main() -> None:
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
     ap.add_argument("--seeds", type=int, default=0,
                     help="only section 3, over this many flights from --seed: RMS over the flights")
+    ap.add_argument("--truth", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a simulated [imu.errors] magnitude, e.g. "
+                         "gyro_arw_deg_per_sqrt_h=0.0625 (sensitivity; repeatable)")
+    ap.add_argument("--gnss-vel-sigma", type=float, nargs=3, default=None, metavar="MPS",
+                    help="simulated GNSS velocity sigma N E D (sensitivity)")
+    ap.add_argument("--longer-calibration", type=float, default=0.0, metavar="S",
+                    help="with --seeds: S s more straight flight before the outage (the first "
+                         "segment lengthened, the outage shifted by S, the terminal phase "
+                         "replaced by 80 s of straight flight so the plan stays flyable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path, simulate
-    sc = load_scenario(scenario_path("paper_uav"))
+    from ekf_montecarlo import truth_overrides
+    sc = sensitivity_scenario(truth_overrides(load_scenario(scenario_path("paper_uav")),
+                                              args.truth), args)
     log = simulate(sc, seed=args.seed)
     from ekf_montecarlo import ekf_overrides, legacy_belief
     if args.legacy_belief:
