@@ -102,8 +102,8 @@ class GraphConfig:
     #: opt-in: widen the bias random walk where the IMU input changes by what the unmodelled
     #: scale factors and misalignments move the effective bias (docs/graph.md)
     unmodelled_imu_errors: bool = False
-    #: their misalignment 1-sigma, mrad; negative: 3 x the spec's scale-factor sigma, at most
-    #: 0.5 mrad (the EKF's rule for its consider-noise)
+    #: their misalignment 1-sigma, mrad; negative: the noise spec's misalignment sigma when it
+    #: gives one, else 3 x the spec's scale-factor sigma, at most 0.5 mrad (the EKF's rule)
     unmodelled_gyro_misalign_mrad: float = -1.0
     unmodelled_accel_misalign_mrad: float = -1.0
     #: opt-in: estimate the IMU's scale factors and misalignments (an 18-vector per 10 s,

@@ -133,10 +133,16 @@ def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
                                gyro_bias_turn_on_sigma=0.0, accel_bias_turn_on_sigma=0.0)
 
 
-def misalign_sigma(cfg_mrad: float, scale_sigma: float) -> float:
-    """Misalignment 1-sigma (rad) of the unmodelled-error inflation: the configured mrad, or when
-    negative 3 x the spec's scale-factor sigma, at most 0.5 mrad (the EKF's consider rule)."""
-    return cfg_mrad * 1e-3 if cfg_mrad >= 0 else min(3.0 * scale_sigma, 0.5e-3)
+def misalign_sigma(cfg_mrad: float, scale_sigma: float, spec_sigma: float = math.nan) -> float:
+    """Misalignment 1-sigma (rad) of the unmodelled-error inflation and of the estimated
+    misalignments' prior: the configured mrad; when negative the noise spec's misalignment
+    sigma ``spec_sigma`` when it knows one; else 3 x the spec's scale-factor sigma, at most
+    0.5 mrad (the EKF's rule)."""
+    if cfg_mrad >= 0:
+        return cfg_mrad * 1e-3
+    if math.isfinite(spec_sigma):
+        return spec_sigma
+    return min(3.0 * scale_sigma, 0.5e-3)
 
 
 def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray,
@@ -158,10 +164,12 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray
     # white noise of the difference of two interval means, 3-sigma: not an input change
     pair = np.sqrt(1.0 / T[1:] + 1.0 / T[:-1])
     vg = unmodelled_bias_var(w_mean, noise.gyro_scale_sigma,
-                             misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, noise.gyro_scale_sigma),
+                             misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, noise.gyro_scale_sigma,
+                                            noise.gyro_misalign_sigma),
                              _DEADBAND_SIGMAS * noise.gyro_arw * pair)
     va = unmodelled_bias_var(f_mean, noise.accel_scale_sigma,
-                             misalign_sigma(cfg.unmodelled_accel_misalign_mrad, noise.accel_scale_sigma),
+                             misalign_sigma(cfg.unmodelled_accel_misalign_mrad, noise.accel_scale_sigma,
+                                            noise.accel_misalign_sigma),
                              _DEADBAND_SIGMAS * noise.accel_vrw * pair)
 
     def lagged(v):  # interval k-1 carries the change into interval k-1 (row k-1 of v)
@@ -180,8 +188,9 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
     # the last keyframe has no interval of its own: it keeps the last interval's input
     w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
     sg, sa = noise.gyro_scale_sigma, noise.accel_scale_sigma
-    sig_k = ic.kappa_sigmas(sg, misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, sg),
-                            sa, misalign_sigma(cfg.unmodelled_accel_misalign_mrad, sa))
+    sig_k = ic.kappa_sigmas(
+        sg, misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, sg, noise.gyro_misalign_sigma),
+        sa, misalign_sigma(cfg.unmodelled_accel_misalign_mrad, sa, noise.accel_misalign_sigma))
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
     facs[0].append(ic.kappa_prior(sig_k))
     sig0 = np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]
