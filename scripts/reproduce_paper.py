@@ -85,7 +85,7 @@ def free_inertial(log, k0, k1, par, method, nav0: NavState, imu=None):
 
 
 UNAIDED = "unaided (raw instrument errors)"
-AIDED = "aided (estimates after 200 s GNSS)"
+AIDED = "aided (estimates from the GNSS session)"
 
 
 def noise_free(sc):
