@@ -128,6 +128,38 @@ def outage_drifts(log, t, fwd, cfg, k200, k260, imu=None) -> dict:
     return out
 
 
+def ensemble_drifts(sc, cfg, seeds, twin: bool = True):
+    """The outage drifts of :func:`outage_drifts` for each seed: ``({(IMU data, start):
+    [(unaided (3,), aided (3,)), ...]}, [predicted horizontal variance at the outage end])``;
+    ``twin`` adds the noise-free twin's rows."""
+    from slamnav.sim import simulate
+    rows = {}
+    pred = []
+    sc0 = noise_free(sc)
+    for seed in seeds:
+        log = simulate(sc, seed=seed)
+        t, fwd, _layout, _align = run_filter(log, cfg)
+        k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
+        k260 = int(np.searchsorted(t, T_OUT1))
+        kinds = [("recorded IMU", None)]
+        if twin:
+            kinds.append(("noise-free twin", simulate(sc0, seed=seed).imu))
+        for kind, imu in kinds:
+            for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260, imu).items():
+                rows.setdefault((kind, sname), []).append((drift[UNAIDED], drift[AIDED]))
+        e = int(np.searchsorted(t[fwd.ep_k], T_OUT1))  # first fix after the outage
+        pred.append(fwd.P_minus[e][0, 0] + fwd.P_minus[e][1, 1])
+    return rows, pred
+
+
+def rms_ratio(pairs) -> np.ndarray:
+    """Ratio of the RMS over the flights, unaided / aided, of (horizontal position, vertical
+    position, horizontal velocity)."""
+    un = np.array([a for a, _ in pairs])
+    ai = np.array([b for _, b in pairs])
+    return np.sqrt(np.mean(un ** 2, 0)) / np.sqrt(np.mean(ai ** 2, 0))
+
+
 def ensemble(args, sc, cfg) -> None:
     """Section 3 over ``args.seeds`` flights (seeds ``args.seed`` ...): the RMS over the flights
     of the unaided and of the aided drift and their ratio — the ensemble form of "the systematic
@@ -136,21 +168,7 @@ def ensemble(args, sc, cfg) -> None:
     Twice: on the recorded IMU data (all errors, white noise included), and on its noise-free
     twin (the same drawn instrument errors without ARW/VRW: the systematic part alone, which is
     what GNSS calibration can reduce; the white noise's drift is the same aided or not)."""
-    from slamnav.sim import simulate
-    rows = {}
-    pred = []
-    sc0 = noise_free(sc)
-    for seed in range(args.seed, args.seed + args.seeds):
-        log = simulate(sc, seed=seed)
-        imu0 = simulate(sc0, seed=seed).imu
-        t, fwd, _layout, _align = run_filter(log, cfg)
-        k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
-        k260 = int(np.searchsorted(t, T_OUT1))
-        for kind, imu in (("recorded IMU", None), ("noise-free twin", imu0)):
-            for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260, imu).items():
-                rows.setdefault((kind, sname), []).append((drift[UNAIDED], drift[AIDED]))
-        e = int(np.searchsorted(t[fwd.ep_k], T_OUT1))  # first fix after the outage
-        pred.append(fwd.P_minus[e][0, 0] + fwd.P_minus[e][1, 1])
+    rows, pred = ensemble_drifts(sc, cfg, range(args.seed, args.seed + args.seeds))
     print(f"3. Systematic INS errors over {args.seeds} flights (seeds {args.seed}-"
           f"{args.seed + args.seeds - 1}): free-inertial drift over the 60 s outage "
           f"({T_OUT0:.0f}-{T_OUT1:.0f} s; 'filter@200s' = the filter's state at its start)")
@@ -162,7 +180,7 @@ def ensemble(args, sc, cfg) -> None:
         rms_u, rms_a = np.sqrt(np.mean(un ** 2, 0)), np.sqrt(np.mean(ai ** 2, 0))
         per = un / ai
         for label, vals, f in ((f"RMS {UNAIDED}", rms_u, ".2f"), (f"RMS {AIDED}", rms_a, ".2f"),
-                               ("ratio of the RMS", rms_u / rms_a, ".1f"),
+                               ("ratio of the RMS", rms_ratio(pairs), ".1f"),
                                ("per-flight ratio: median", np.median(per, 0), ".1f"),
                                ("per-flight ratio: minimum", per.min(0), ".1f"),
                                ("flights with ratio >= 10", (per >= 10).sum(0), ".0f")):

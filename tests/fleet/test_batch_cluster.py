@@ -175,8 +175,10 @@ def test_real_cluster_broken_inputs_and_a_killed_worker(dask_cluster, flights, t
 
 def test_ctrl_c_keeps_finished_flights_and_marks_the_rest_not_run(dask_cluster, flights,
                                                                  tmp_path):
-    """Ctrl-C (SIGINT to the client) once the first flight is written."""
-    inputs = flights * 2  # 8 flights: names uav_0 .. uav_3, uav_0-2 ...
+    """Ctrl-C (SIGINT to the client) once the first flight is written. 24 flights (names
+    uav_0 .. uav_3, uav_0-2 ... uav_3-6): 8 took 0.8 s on an idle 2-core machine, short enough
+    that all of them could finish between the first one being written and the signal."""
+    inputs = flights * 6
     out = tmp_path / "out"
 
     def interrupt_when_first_done():
