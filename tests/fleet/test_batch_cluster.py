@@ -176,8 +176,7 @@ def test_real_cluster_broken_inputs_and_a_killed_worker(dask_cluster, flights, t
 def test_ctrl_c_keeps_finished_flights_and_marks_the_rest_not_run(dask_cluster, flights,
                                                                  tmp_path):
     """Ctrl-C (SIGINT to the client) once the first flight is written. 24 flights (names
-    uav_0 .. uav_3, uav_0-2 ... uav_3-6): 8 took 0.8 s on an idle 2-core machine, short enough
-    that all of them could finish between the first one being written and the signal."""
+    uav_0 .. uav_3, uav_0-2 ... uav_3-6), so that many are still unfinished when it comes."""
     inputs = flights * 6
     out = tmp_path / "out"
 
@@ -190,9 +189,16 @@ def test_ctrl_c_keeps_finished_flights_and_marks_the_rest_not_run(dask_cluster, 
                 return
             time.sleep(0.01)
 
+    # a shell starting a job in the background (``cmd &``, no job control) makes it ignore
+    # SIGINT, and Python then installs no KeyboardInterrupt handler: restore the terminal's
+    # behaviour for the test, whatever started pytest
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     th = threading.Thread(target=interrupt_when_first_done, daemon=True)
     th.start()
-    rep = run_batch(inputs, ESTIMATOR, out, default_config(), scheduler=dask_cluster.address)
+    try:
+        rep = run_batch(inputs, ESTIMATOR, out, default_config(), scheduler=dask_cluster.address)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     th.join(5)
     assert rep.interrupted
     statuses = {r.flight: r.status for r in rep.rows}
