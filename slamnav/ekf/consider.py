@@ -97,8 +97,7 @@ def gyro_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
         return cfg.gyro_misalign_sigma_mrad * 1e-3
     if math.isfinite(noise.gyro_misalign_sigma):
         return noise.gyro_misalign_sigma
-    sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
-    return min(3.0 * sg, 0.5e-3)
+    return min(3.0 * scale_sigmas(cfg, noise)[0], 0.5e-3)
 
 
 def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
@@ -123,9 +122,15 @@ def gyro_gdep_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
 DEFAULT_ACCEL_MISALIGN_RAD = 1.0e-3
 
 
+def scale_sigmas(cfg: EkfConfig, noise: ImuNoiseSpec) -> tuple[float, float]:
+    """1-sigma (unitless) of the gyro and accelerometer scale factors: the noise spec's, or
+    ``ekf.default_scale_sigma_ppm`` where it gives 0."""
+    return (noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6,
+            noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6)
+
+
 def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
-    sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
-    sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
+    sg, sa = scale_sigmas(cfg, noise)
     s_mis = gyro_misalign_sigma(cfg, noise)
     return sg, sa, s_mis, gyro_gdep_sigma(cfg, noise)
 

@@ -33,7 +33,7 @@ from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from .config import EkfConfig
 from .consider import (ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states,
-                       gyro_gdep_sigma)
+                       gyro_gdep_sigma, scale_sigmas)
 
 #: block name -> (first parameter index in the 18-vector, size)
 INSTRUMENT_BLOCKS = {
@@ -133,7 +133,8 @@ def _inrun(value: float, unit: float, sigma: float) -> float:
     return value * unit if value >= 0 else sigma
 
 
-def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec, names) -> tuple:
+def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec,
+                        names) -> tuple[np.ndarray, np.ndarray]:
     """Per body axis (FRD), the variance the unestimated ``f``-proportional terms add to the
     gyro / accelerometer bias in level flight, ``f = (0, 0, -g0)``: the g-dependent drift
     ``G_g[a, 2]`` (1-sigma ``gyro_gdep_sigma``; axis z is held by a ``gyro_gdep*`` state when
@@ -163,8 +164,7 @@ def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec, names) -> tuple:
         if cfg.consider_accel_misalign:
             va[0:2] = (G0_STD * accel_misalign_sigma(cfg, noise)) ** 2
         if 11 not in est and cfg.consider_scale:
-            sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
-            va[2] = (G0_STD * sa) ** 2
+            va[2] = (G0_STD * scale_sigmas(cfg, noise)[1]) ** 2
     return vg, va
 
 
@@ -182,8 +182,7 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
     tau = noise.bias_corr_time_s
     gm = not (math.isinf(tau) or tau > 1e7)
     t_rw = cfg.instrument_rw_time_s
-    sg = noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
-    sa = noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6
+    sg, sa = scale_sigmas(cfg, noise)
     sm = accel_misalign_sigma(cfg, noise)
     sgd = gyro_gdep_sigma(cfg, noise)
     lvl_g, lvl_a = level_bias_variance(cfg, noise, names)
@@ -197,7 +196,7 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
             # prior: the whole bias (turn-on + in-run); driving noise: the in-run part only.
             # With a turn-on part the state does not decay: one state cannot let the in-run
             # part decay and keep the turn-on constant, and decaying the whole covariance
-            # (e^{-2t/tau}) makes the filter lose the constant it has not yet observed; the
+            # (e^{-2t/tau}) tells the filter that a constant it has not yet observed fades; the
             # in-run Gauss-Markov is then propagated as the random walk of its driving density
             # 2 s^2 / tau (the same for t << tau, conservative beyond)
             sigma0[sl] = np.sqrt(noise.gyro_bias_total_sigma ** 2 + lvl_g)
