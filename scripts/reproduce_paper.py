@@ -91,10 +91,8 @@ AIDED = "aided (estimates from the GNSS session)"
 def noise_free(sc):
     """The scenario with the IMU's white noise (ARW, VRW) switched off: the same seed then gives
     the same flight, the same drawn instrument errors and in-run bias, the same GNSS."""
-    import dataclasses
-    errors = dataclasses.replace(sc.imu.errors, gyro_arw_deg_per_sqrt_h=0.0,
-                                 accel_vrw_mps_per_sqrt_h=0.0)
-    return dataclasses.replace(sc, imu=dataclasses.replace(sc.imu, errors=errors))
+    from ekf_montecarlo import truth_overrides
+    return truth_overrides(sc, ["gyro_arw_deg_per_sqrt_h=0.0", "accel_vrw_mps_per_sqrt_h=0.0"])
 
 
 def arw_drift_rms(sc, T):
