@@ -9,8 +9,8 @@
 the maximum error inside each GNSS outage (gaps > 1 s between fixes), with ratios to the first
 estimator. ``speed`` runs batch, isam2 and fixed-lag on a long flight (default: a generated
 200 Hz racetrack of ``--duration`` seconds with GNSS at ``--gnss-hz``) and prints wall time, real-time factor, update latency median/p95/max
-and, for fixed-lag, the resident memory sampled over the run. ``walk`` runs the shared real
-walk log (rtklib_walk_0827, consumer MEMS, 4 Hz RTK) with simulated outages and prints the
+and, for fixed-lag, the resident memory sampled over the run. ``walk`` runs the shipped real
+walk log (datasets/real/rtklib_walk_0827, consumer MEMS, 4 Hz RTK) with simulated outages and prints the
 per-outage maximum horizontal error against the withheld RTK-fixed positions.
 """
 
@@ -29,6 +29,7 @@ from slamnav import geo
 from slamnav.config import default_config
 from slamnav.estimator import get_estimator
 from slamnav.progress import Progress
+from slamnav.resources import walk_manifest
 from slamnav.sim import load_scenario, scenario_path, simulate
 
 
@@ -182,11 +183,11 @@ def speed(a):
     print(f"  peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 
-MANIFEST = "/work/shared/data/rtklib_walk_0827/flight.toml"
+MANIFEST = str(walk_manifest())
 
 
 def walk(a):
-    """The shared real walk log with simulated outages: fixes inside ``--count`` windows of
+    """The shipped real walk log with simulated outages: fixes inside ``--count`` windows of
     ``--outage`` s are withheld; the withheld RTK-fixed (Q=1) positions are the reference."""
     from slamnav.io.manifest import load_manifest
     log = load_manifest(a.manifest)

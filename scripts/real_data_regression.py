@@ -3,7 +3,7 @@
 outages, scored against GNSS epochs the estimator did not see.
 
 Datasets
-- ``walk``: ``$SLAMNAV_SHARED_DATA/rtklib_walk_0827`` (default ``<repo>/../shared/data``): a
+- ``walk``: the shipped ``datasets/real/rtklib_walk_0827`` (:func:`slamnav.resources.walk_manifest`): a
   handheld u-blox RTK + consumer-MEMS log, 134 s. Reference: the RTK *fixed* (Q=1) epochs.
 - ``kitti``: the KITTI IMU/GPS files of the gtsam wheel (471 s, car, 1 Hz GPS). Reference: the GPS
   fixes (RTK-grade OXTS). The IMU noise is the one of the files' ``_metadata.txt``.
@@ -30,7 +30,6 @@ import importlib.util
 import json
 import logging
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -47,6 +46,7 @@ from slamnav.eval.align import interpolate_trajectory  # noqa: E402
 from slamnav.geo import lla_diff_to_ned, lla_to_enu, ned_offset_to_lla  # noqa: E402
 from slamnav.io.manifest import load_manifest  # noqa: E402
 from slamnav.pipeline import run_log_to_dir  # noqa: E402
+from slamnav.resources import walk_manifest  # noqa: E402
 from slamnav.types import FlightLog, Trajectory  # noqa: E402
 
 log = logging.getLogger("real_data_regression")
@@ -73,11 +73,6 @@ format = "kitti-gtsam"
 # no geodetic origin in the file: the default (Karlsruhe); sigma as gtsam's example
 use_velocity = false
 """
-
-
-def shared_data_dir() -> Path:
-    env = os.environ.get("SLAMNAV_SHARED_DATA")
-    return Path(env) if env else (REPO / ".." / "shared" / "data").resolve()
 
 
 def gtsam_data_dir() -> Path:
@@ -153,7 +148,7 @@ def scenarios(name: str, lg: FlightLog) -> list[tuple[str, FlightLog, np.ndarray
 
 def load_dataset(name: str, out: Path) -> FlightLog:
     if name == "walk":
-        return load_manifest(shared_data_dir() / "rtklib_walk_0827" / "flight.toml")
+        return load_manifest(walk_manifest())
     d = gtsam_data_dir()
     man = out / "kitti" / "flight.toml"
     man.parent.mkdir(parents=True, exist_ok=True)

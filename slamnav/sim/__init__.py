@@ -3,7 +3,7 @@ and landmark sensors (issue 3, ``docs/simulator.md``).
 
 Public API::
 
-    scenario_path(name_or_path) -> Path          # "paper_uav" -> datasets/paper_uav.toml
+    scenario_path(name_or_path) -> Path          # "paper_uav" -> the shipped paper_uav.toml
     load_scenario(path) -> Scenario              # validated; ConfigError names the key
     simulate(scenario, *, seed=0, duration_s=None, progress=NULL_PROGRESS) -> FlightLog
     write_simulation(log, out_dir) -> dict[str, Path]

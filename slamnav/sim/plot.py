@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from .. import geo
+from ..resources import scenario_names
 from ..types import FlightLog
 from .dynamics import start_lla as _start
 from .gnss import outage_windows
 from .landmarks import terrain_height
-from .scenario import DATASETS_DIR, Scenario, load_scenario, scenario_path
+from .scenario import Scenario, load_scenario, scenario_path
 from .simulate import simulate
 
 
@@ -80,9 +81,9 @@ def plot_flight(sc: Scenario, log: FlightLog, path: str | Path) -> Path:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="write docs/img/scenario_<name>.png")
     ap.add_argument("names", nargs="*")
-    ap.add_argument("--out", default=str(DATASETS_DIR.parent / "docs" / "img"))
+    ap.add_argument("--out", default="docs/img")
     args = ap.parse_args(argv)
-    names = args.names or sorted(p.stem for p in DATASETS_DIR.glob("*.toml"))
+    names = args.names or scenario_names()
     for name in names:
         sc = load_scenario(scenario_path(name))
         plot_flight(sc, simulate(sc), Path(args.out) / f"scenario_{sc.name}.png")

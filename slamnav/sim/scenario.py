@@ -18,8 +18,7 @@ from typing import Literal
 
 from ..configtools import from_dict, loads_toml, read_text
 from ..errors import ConfigError
-
-DATASETS_DIR = Path(__file__).resolve().parents[2] / "datasets"
+from ..resources import scenario_names, shipped_path
 
 SEGMENT_KINDS = ("straight", "climb", "turn", "accelerate", "waypoint", "loiter", "terminal")
 
@@ -206,16 +205,17 @@ class Scenario:
 
 
 def scenario_path(name_or_path: str) -> Path:
-    """``"paper_uav"`` -> ``<repo>/datasets/paper_uav.toml``; an existing path passes through."""
+    """``"paper_uav"`` -> the shipped ``paper_uav.toml`` (:mod:`slamnav.resources`); an existing
+    path passes through."""
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
         if not p.exists():
             raise ConfigError("scenario file not found", source=p)
         return p
-    cand = DATASETS_DIR / f"{name_or_path}.toml"
+    cand = shipped_path(f"{name_or_path}.toml")
     if cand.exists():
         return cand
-    known = ", ".join(sorted(q.stem for q in DATASETS_DIR.glob("*.toml")))
+    known = ", ".join(scenario_names())
     raise ConfigError(f"unknown scenario {name_or_path!r} (shipped: {known})", key="scenario")
 
 

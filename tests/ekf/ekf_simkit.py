@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
 from slamnav import frames
 from slamnav.config import SlamnavConfig
 from slamnav.ekf.config import EkfConfig
+from slamnav.resources import shipped_path
 
-REPO = Path(__file__).resolve().parents[2]
 
 
 @lru_cache(maxsize=8)
@@ -20,7 +19,7 @@ def paper_log(seed: int = 1, duration_s: float | None = None, perfect: bool = Fa
               gnss_sigma_scale: float = 1.0):
     """The paper_uav flight; ``perfect``: error-free IMU; GNSS sigmas scaled."""
     from slamnav.sim import loads_scenario, simulate
-    txt = (REPO / "datasets" / "paper_uav.toml").read_text()
+    txt = shipped_path("paper_uav.toml").read_text()
     if perfect:
         txt = txt.replace('grade = "tactical"', 'grade = "perfect"\nbelief = "navigation"')
     if gnss_sigma_scale != 1.0:

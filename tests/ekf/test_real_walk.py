@@ -3,22 +3,19 @@ initialisation from the data alone, and withheld RTK-fixed epochs as the referen
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from slamnav import geo
 from slamnav.config import SlamnavConfig
 from slamnav.ekf.estimator import make_estimator
-
-MANIFEST = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "rtklib_walk_0827" / "flight.toml"
+from slamnav.resources import walk_manifest
 
 
 @pytest.fixture(scope="module")
 def walk():
     from slamnav.io.manifest import load_manifest
-    return load_manifest(MANIFEST)
+    return load_manifest(walk_manifest())
 
 
 def test_walk_initialises_without_truth_and_stays_finite(walk):

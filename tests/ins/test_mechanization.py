@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,7 @@ from scipy.integrate import solve_ivp
 from slamnav import frames, geo
 from slamnav.ins.mechanization import (ImuErrorParams, NavState, increments_from_rates,
                                        mechanize, mechanize_rates)
-
-REPO = Path(__file__).resolve().parents[2]
+from slamnav.resources import shipped_path
 
 
 def _errors(out, lla, v, R):
@@ -105,7 +103,7 @@ def test_imu_error_correction_is_inverted():
 
 def _perfect_log(duration_s):
     from slamnav.sim import loads_scenario, simulate
-    txt = (REPO / "datasets" / "long_flight.toml").read_text()
+    txt = shipped_path("long_flight.toml").read_text()
     assert 'grade = "tactical"' in txt
     txt = txt.replace('grade = "tactical"', 'grade = "perfect"\nsaturation = false')
     return simulate(loads_scenario(txt), seed=0, duration_s=duration_s)

@@ -3,18 +3,11 @@
 from __future__ import annotations
 
 import importlib.util
-import os
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-
-
-def shared_data_dir() -> Path:
-    """``$SLAMNAV_SHARED_DATA`` or ``<repo>/../shared/data`` (CI keeps shared/ beside the clone)."""
-    env = os.environ.get("SLAMNAV_SHARED_DATA")
-    return Path(env) if env else (REPO / ".." / "shared" / "data").resolve()
+from slamnav.resources import walk_manifest
 
 
 def gtsam_data_dir() -> Path:
@@ -26,9 +19,10 @@ def gtsam_data_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def walk_dir() -> Path:
-    d = shared_data_dir() / "rtklib_walk_0827"
-    assert (d / "flight.toml").is_file(), f"real walk log not found at {d}"
-    return d
+    """The real walk log shipped in ``datasets/real/rtklib_walk_0827``."""
+    man = walk_manifest()
+    assert man.is_file(), f"real walk log not found at {man}"
+    return man.parent
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,7 @@ import pytest
 from slamnav.errors import ConfigError
 from slamnav.sim import load_scenario, scenario_path
 from slamnav.sim.plan import make_plan
-from slamnav.sim.scenario import DATASETS_DIR
+from slamnav.resources import scenario_names, shipped_path
 
 from sim_kit import BASE, scenario_from
 
@@ -19,7 +19,7 @@ kind = "straight"
 duration_s = 100.0
 """
 
-SHIPPED = sorted(p.stem for p in DATASETS_DIR.glob("*.toml"))
+SHIPPED = scenario_names()
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -30,7 +30,7 @@ def test_shipped_scenarios_load(name):
 
 
 def test_scenario_path_resolution(tmp_path):
-    assert scenario_path("paper_uav") == DATASETS_DIR / "paper_uav.toml"
+    assert scenario_path("paper_uav") == shipped_path("paper_uav.toml")
     p = tmp_path / "x.toml"
     p.write_text(BASE + STRAIGHT)
     assert scenario_path(str(p)) == p
