@@ -82,8 +82,9 @@ def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
     """Build an :class:`ImuNoiseSpec` from ``{"preset": NAME, <explicit keys>...}``.
 
     Explicit keys override the preset; with no preset every key except :data:`OPTIONAL_KEYS`
-    must be given. Unknown keys, unknown presets and negative or non-finite values raise
-    :class:`ConfigError` naming the key."""
+    must be given. ``bias_corr_time_s = inf`` (TOML ``inf``) is the random walk (as any value
+    above 1e7 s): the bias std grows to the bias sigma in one hour. Unknown keys, unknown presets
+    and negative or non-finite values (but that ``inf``) raise :class:`ConfigError` naming the key."""
     spec = dict(spec)
     preset = spec.pop("preset", None)
     for k in spec:
@@ -106,9 +107,17 @@ def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
         raise ConfigError(f"IMU noise misses {', '.join(missing)} and names no preset",
                           source=source, key=missing[0])
     for k, v in values.items():
-        if not math.isfinite(v) or v < 0 or (k == "bias_corr_time_s" and v <= 0):
-            raise ConfigError(f"{k} must be a finite positive number, got {v}", source=source, key=k)
+        _check_value(k, v, source)
     return ImuNoiseSpec.from_boundary_units(**values, preset=preset)
+
+
+def _check_value(key: str, v: float, source: str | None) -> None:
+    if key == "bias_corr_time_s":
+        if not v > 0:  # NaN fails too
+            raise ConfigError(f"{key} must be > 0 s (inf: a random walk), got {v}",
+                              source=source, key=key)
+    elif not math.isfinite(v) or v < 0:
+        raise ConfigError(f"{key} must be a finite number >= 0, got {v}", source=source, key=key)
 
 
 def preset(name: str) -> ImuNoiseSpec:

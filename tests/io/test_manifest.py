@@ -144,6 +144,24 @@ def test_explicit_noise_overrides_preset(tmp_path):
     assert n.accel_vrw == pytest.approx(PRESETS["tactical"]["accel_vrw_mps_per_sqrt_h"] / 60)
 
 
+def test_infinite_correlation_time_is_the_random_walk(tmp_path):
+    """``bias_corr_time_s = inf`` (TOML inf) is read as the random walk the docs describe: the
+    bias std reaches the bias sigma after one hour, as with the old advice ``1e9``."""
+    _files(tmp_path)
+    n = {}
+    for tau in ("inf", "1e9"):
+        n[tau] = load_manifest(_manifest(
+            tmp_path, noise=f'{{ preset = "tactical", bias_corr_time_s = {tau} }}')).meta.imu_noise
+    sg = PRESETS["tactical"]["gyro_bias_sigma_deg_per_h"] * math.pi / 180 / 3600
+    assert math.isinf(n["inf"].bias_corr_time_s)
+    assert n["inf"].gyro_bias_rw ** 2 * 3600.0 == pytest.approx(sg ** 2, rel=1e-12)
+    assert n["inf"].accel_bias_rw == pytest.approx(n["1e9"].accel_bias_rw, rel=1e-12)
+    for bad in ("0.0", "-inf", "nan", "-5.0"):
+        with pytest.raises(ConfigError, match="bias_corr_time_s") as ei:
+            load_manifest(_manifest(tmp_path, noise=f'{{ preset = "tactical", bias_corr_time_s = {bad} }}'))
+        assert "flight.toml" in str(ei.value)
+
+
 def test_non_overlapping_spans_refused_with_absolute_spans(tmp_path):
     _files(tmp_path, t0_ns=T0_NS + 3600 * 10**9)  # IMU an hour late
     with pytest.raises(DataValidationError) as ei:

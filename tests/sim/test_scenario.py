@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -137,3 +138,15 @@ def test_shipped_scenarios_meet_their_briefs():
     # survey_grid: landmarks and at least one outage
     sc = load_scenario(scenario_path("survey_grid"))
     assert sc.landmarks.count > 0 and outage_windows(sc.gnss, make_plan(sc).duration_s)
+
+
+def test_infinite_correlation_time_is_accepted():
+    """``[imu.errors] bias_corr_time_s = inf`` (TOML inf): the flight simulates, and the
+    estimators are told the random walk whose std reaches the instability after one hour."""
+    from slamnav.sim import simulate
+    sc = scenario_from(STRAIGHT, extra="[imu.errors]\ngyro_bias_instability_dph = 0.5\n"
+                       "bias_corr_time_s = inf\n", base=BASE.replace('"perfect"', '"tactical"'))
+    assert math.isinf(sc.imu.errors.bias_corr_time_s)
+    noise = simulate(sc, duration_s=2.0).meta.imu_noise
+    assert math.isinf(noise.bias_corr_time_s)
+    assert noise.gyro_bias_rw * 60.0 == pytest.approx(math.radians(0.5) / 3600.0, rel=1e-12)
