@@ -117,6 +117,8 @@ def run(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate fold
         keys = ("pos_h_rmse_m", "pos_v_rmse_m", "vel_rmse_mps", "att_rmse_deg", "nees_mean", "map_rmse_m")
         typer.echo("  " + "  ".join(f"{k}={s.metrics[k]:.4g}" for k in keys
                                     if isinstance(s.metrics.get(k), (int, float))))
+        if s.metrics.get("truth_lacks"):
+            typer.echo(f"  the truth lacks {s.metrics['truth_lacks']}: not scored")
 
 
 @app.command("eval")

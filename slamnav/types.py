@@ -43,6 +43,20 @@ def _ro(a, dtype=float, shape_tail: tuple[int, ...] | None = None, *, stream: st
     return arr
 
 
+def _missing_rows(arr: np.ndarray, stream: str, name: str) -> np.ndarray:
+    """A partial trajectory's ``arr`` (validated, read-only): NaN allowed, but a row is either
+    complete or wholly missing (a NaN anywhere in it makes it all NaN); infinities refused."""
+    if np.isinf(arr).any():
+        idx = int(np.argwhere(np.isinf(arr).any(axis=1))[0, 0])
+        raise DataValidationError(f"infinite value in {name}", stream=stream, index=idx)
+    if not np.isnan(arr).any():
+        return arr
+    out = np.array(arr)
+    out[np.isnan(out).any(axis=1)] = np.nan
+    out.setflags(write=False)
+    return out
+
+
 def _check_time(t: np.ndarray, stream: str, *, strict: bool = True) -> None:
     if t.ndim != 1:
         raise DataValidationError(f"t must be 1-D, got shape {t.shape}", stream=stream)
@@ -402,6 +416,10 @@ class Trajectory:
     the full 9x9 covariance of the error state ``[dp_n (m), dv_n (m/s), dtheta_n (rad)]`` at the
     (possibly sparser) epochs ``cov_t``, for NEES; ``*_sigma`` are per-epoch 1-sigmas.
     ``att_sigma`` is the 1-sigma of (roll, pitch, yaw) in rad.
+
+    ``partial``: a reference (truth) that may lack velocity or attitude at some or all epochs
+    (e.g. RTK positions only): there, rows of ``vel_n`` / ``q_nb`` are NaN and are not scored.
+    Positions are always required; estimates are never partial.
     """
 
     t: np.ndarray
@@ -418,6 +436,7 @@ class Trajectory:
     cov_t: np.ndarray | None = None  #: (K,)
     nav_cov: np.ndarray | None = None  #: (K, 9, 9)
     label: str = ""
+    partial: bool = False
 
     def __post_init__(self):
         s = f"trajectory{'[' + self.label + ']' if self.label else ''}"
@@ -426,12 +445,15 @@ class Trajectory:
         n = t.size
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "lla", _ro(self.lla, float, (3,), stream=s, name="lla", n=n))
-        object.__setattr__(self, "vel_n", _ro(self.vel_n, float, (3,), stream=s, name="vel_n", n=n))
+        nan_ok = bool(self.partial)
+        v = _ro(self.vel_n, float, (3,), stream=s, name="vel_n", n=n, allow_nan=nan_ok)
+        object.__setattr__(self, "vel_n", _missing_rows(v, s, "vel_n"))
         q = np.asarray(self.q_nb, float)
         if q.ndim == 2 and q.shape[1] == 4:
             nq = np.linalg.norm(q, axis=1, keepdims=True)
             q = q / np.where(nq > 0, nq, 1.0)
-        object.__setattr__(self, "q_nb", _ro(q, float, (4,), stream=s, name="q_nb", n=n))
+        q = _ro(q, float, (4,), stream=s, name="q_nb", n=n, allow_nan=nan_ok)
+        object.__setattr__(self, "q_nb", _missing_rows(q, s, "q_nb"))
         for f in ("pos_sigma_n", "vel_sigma_n", "att_sigma", "gyro_bias", "accel_bias",
                   "gyro_bias_sigma", "accel_bias_sigma"):
             v = getattr(self, f)

@@ -58,7 +58,7 @@ def interpolate_trajectory(tr: Trajectory, t: np.ndarray) -> Trajectory:
         if v is not None:
             kw[f] = lin(v)
     return Trajectory(t=t, lla=lla_i, vel_n=lin(tr.vel_n), q_nb=interp_quat(tr.t, tr.q_nb, tc),
-                      label=tr.label, **kw)
+                      label=tr.label, partial=tr.partial, **kw)
 
 
 #: truth gaps longer than this many median truth periods (and than TRUTH_GAP_MIN_S) are not

@@ -22,6 +22,13 @@ truth's span):
   effective bias (:func:`level_flight_bias`: what a biases-only model can see);
 - extra trajectories (``smoothed``, ``forward``...): ``<name>/pos_h_rmse_m`` and friends;
 - diagnostics: ``<series>_mean`` for NIS-like series (name containing ``nis``).
+
+A truth that lacks velocity or attitude (``nan`` in its file, e.g. RTK positions only;
+:attr:`Trajectory.partial`) is scored on what it has: RMS values are over the epochs where the
+truth has the quantity; a quantity the truth lacks at every evaluated epoch is not reported
+(its keys, the 9-dof NEES and, without attitude, the RPE, which needs the true attitude, are
+absent) and
+``truth_lacks`` names it (``"attitude"``, ``"velocity, attitude"``).
 """
 
 from __future__ import annotations
@@ -47,6 +54,35 @@ RPE_DELTAS_S = (10.0,)
 MAP_GATE_M = 10.0
 
 
+#: metrics keys that need the truth's velocity / attitude (absent when the truth lacks it)
+NEEDS = {
+    "velocity": ("vel_rmse_mps", "vel_n_rmse_mps", "vel_e_rmse_mps", "vel_d_rmse_mps",
+                 "nees_mean", "nees_frac_in_95", "nees_dof", "nees_epochs", "nees_diag_mean"),
+    "attitude": ("att_rmse_deg", "roll_rmse_deg", "pitch_rmse_deg", "yaw_rmse_deg",
+                 "nees_mean", "nees_frac_in_95", "nees_dof", "nees_epochs", "nees_diag_mean"),
+}
+
+
+def truth_lacks(err: NavErrors) -> tuple[str, ...]:
+    """What the truth lacks at every epoch of ``err``: ``"velocity"``, ``"attitude"``."""
+    have = {"velocity": np.isfinite(err.dv_n).any(), "attitude": np.isfinite(err.dtheta_n).any()}
+    return tuple(k for k, ok in have.items() if not ok)
+
+
+def _rms_present(x: np.ndarray) -> float:
+    """RMS over the finite entries (the epochs where the truth has the quantity)."""
+    x = np.asarray(x, float)
+    return float(rms(x[np.isfinite(x)]))
+
+
+def drop_lacking(d: dict, lacks: tuple[str, ...], prefix: str = "") -> dict:
+    """``d`` without the keys that need what the truth lacks (see :data:`NEEDS`)."""
+    gone = {prefix + k for q in lacks for k in NEEDS[q]}
+    if "attitude" in lacks:
+        gone |= {k for k in d if k.startswith(prefix + "rpe_")}
+    return {k: v for k, v in d.items() if k not in gone}
+
+
 def error_metrics(err: NavErrors) -> dict[str, float]:
     """RMS position / velocity / attitude metrics of an error series."""
     dp, dv = err.dp_n, err.dv_n
@@ -61,13 +97,13 @@ def error_metrics(err: NavErrors) -> dict[str, float]:
         "dlat_rmse_arcsec": float(rms(err.dlla[:, 0]) * ARCSEC_PER_RAD),
         "dlon_rmse_arcsec": float(rms(err.dlla[:, 1]) * ARCSEC_PER_RAD),
         "dh_rmse_m": float(rms(err.dlla[:, 2])),
-        "vel_rmse_mps": float(rms(np.linalg.norm(dv, axis=1))),
-        "vel_n_rmse_mps": float(rms(dv[:, 0])), "vel_e_rmse_mps": float(rms(dv[:, 1])),
-        "vel_d_rmse_mps": float(rms(dv[:, 2])),
-        "att_rmse_deg": float(np.degrees(rms(np.linalg.norm(err.dtheta_n, axis=1)))),
-        "roll_rmse_deg": float(np.degrees(rms(err.deuler[:, 0]))),
-        "pitch_rmse_deg": float(np.degrees(rms(err.deuler[:, 1]))),
-        "yaw_rmse_deg": float(np.degrees(rms(err.deuler[:, 2]))),
+        "vel_rmse_mps": _rms_present(np.linalg.norm(dv, axis=1)),
+        "vel_n_rmse_mps": _rms_present(dv[:, 0]), "vel_e_rmse_mps": _rms_present(dv[:, 1]),
+        "vel_d_rmse_mps": _rms_present(dv[:, 2]),
+        "att_rmse_deg": float(np.degrees(_rms_present(np.linalg.norm(err.dtheta_n, axis=1)))),
+        "roll_rmse_deg": float(np.degrees(_rms_present(err.deuler[:, 0]))),
+        "pitch_rmse_deg": float(np.degrees(_rms_present(err.deuler[:, 1]))),
+        "yaw_rmse_deg": float(np.degrees(_rms_present(err.deuler[:, 2]))),
     }
     if len(err):
         d["eval_t0_s"] = float(err.t[0])
@@ -79,12 +115,14 @@ def consistency_metrics(err: NavErrors, est: Trajectory) -> dict[str, float | in
     out: dict[str, float | int] = {}
     if est.nav_cov is not None:
         ns = nees_series(err, est.cov_t, est.nav_cov)
-        if ns is not None:
-            out.update(nees_mean=float(np.mean(ns.nees)), nees_pos_mean=float(np.mean(ns.nees_pos)),
+        ok = None if ns is None else np.isfinite(ns.nees)  # where the truth has v and attitude
+        if ok is not None and ok.any():
+            out.update(nees_mean=float(np.mean(ns.nees[ok])),
+                       nees_pos_mean=float(np.mean(ns.nees_pos)),
                        nees_frac_in_95=fraction_inside(ns.nees, NAV_DOF), nees_dof=NAV_DOF,
-                       nees_epochs=int(ns.t.size))
+                       nees_epochs=int(ok.sum()))
     diag = nees_diag_series(err)
-    if diag is not None:
+    if diag is not None and np.isfinite(diag).any():
         out["nees_diag_mean"] = float(np.nanmean(diag))
     return out
 
@@ -238,8 +276,15 @@ def run_metrics(log: FlightLog, result) -> dict[str, float | int | str]:
     idx, truth_at = match_truth(est, log.truth)
     err = nav_errors_matched(est, idx, truth_at)
     out: dict[str, float | int | str] = {"estimator": result.estimator}
+    lacks = truth_lacks(err)
     out.update(error_metrics(err))
-    out.update(consistency_metrics(err, est))
+    if not lacks:
+        out.update(consistency_metrics(err, est))
+    else:
+        out["truth_lacks"] = ", ".join(lacks)
+        ns = None if est.nav_cov is None else nees_series(err, est.cov_t, est.nav_cov)
+        if ns is not None:
+            out["nees_pos_mean"] = float(np.mean(ns.nees_pos))
     out.update(trajectory_metrics(err, est, truth_at=truth_at))
     gnss_t = None if log.gnss is None else log.gnss.t
     out.update(outage_summary(outage_errors(err, find_outages(gnss_t, log.t_span))))
@@ -255,6 +300,9 @@ def run_metrics(log: FlightLog, result) -> dict[str, float | int | str]:
         for k in ("pos_h_rmse_m", "pos_v_rmse_m", "vel_rmse_mps", "att_rmse_deg", "yaw_rmse_deg"):
             out[f"{name}/{k}"] = e2[k]
     out.update(diagnostics_metrics(result))
+    out = drop_lacking(out, lacks)
+    for name in result.extra_trajectories:
+        out = drop_lacking(out, lacks, prefix=f"{name}/")
     return {k: _clean(v) for k, v in out.items()}
 
 

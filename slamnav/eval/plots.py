@@ -53,9 +53,11 @@ def _save(fig, path: Path) -> Path:
 
 def _robust_limit(e: np.ndarray, bound: np.ndarray | None) -> float:
     """Symmetric y-limit that shows the errors and the usual bound width, not the huge initial
-    uncertainty of the first seconds (which then runs off the chart)."""
-    vals = [np.nanpercentile(np.abs(e), 99.5)] if e.size else [0.0]
-    if bound is not None and bound.size:
+    uncertainty of the first seconds (which then runs off the chart). Missing values (a truth
+    without attitude) are left out; 0.0 when nothing is left."""
+    e = e[np.isfinite(e)]
+    vals = [np.percentile(np.abs(e), 99.5)] if e.size else [0.0]
+    if bound is not None and np.isfinite(bound).any():
         vals.append(np.nanpercentile(np.abs(bound), 90))
     v = float(np.nanmax(vals))
     return 1.25 * v if np.isfinite(v) else 0.0

@@ -39,6 +39,7 @@ TABLE_ROWS: tuple[tuple[str, str], ...] = (
     ("gyro_bias_level_err_dph", "gyro bias error, level-flight effective [deg/h]"),
     ("accel_bias_level_err_mg", "accel bias error, level-flight effective [mg]"),
     ("wall_s", "wall time [s]"),
+    ("truth_lacks", "truth lacks (not scored)"),
 )
 
 

@@ -34,6 +34,7 @@ def _put(group, name, arr):
 
 def _write_traj(group, tr: Trajectory):
     group.attrs["label"] = tr.label
+    group.attrs["partial"] = tr.partial
     for f in _TRAJ_ARRAYS:
         v = getattr(tr, f)
         if v is not None:
@@ -42,7 +43,8 @@ def _write_traj(group, tr: Trajectory):
 
 def _read_traj(group) -> Trajectory:
     kw = {f: group[f][()] for f in _TRAJ_ARRAYS if f in group}
-    return Trajectory(label=str(group.attrs.get("label", "")), **kw)
+    return Trajectory(label=str(group.attrs.get("label", "")),
+                      partial=bool(group.attrs.get("partial", False)), **kw)
 
 
 def write_flightlog(log: FlightLog, path: str | Path) -> Path:

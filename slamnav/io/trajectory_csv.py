@@ -71,9 +71,12 @@ def write_trajectory_csv(tr: Trajectory, path: str | Path, time_ref_s: float = 0
     return path
 
 
-def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = "") -> Trajectory:
+def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = "", *,
+                        partial: bool = False) -> Trajectory:
     """Read the layout back; ``t`` becomes relative to ``time_ref_s``. Malformed rows raise
-    :class:`LogFormatError` with the file and line number. Plain numeric text is parsed by
+    :class:`LogFormatError` with the file and line number. ``partial`` (a truth file): velocity
+    and attitude may be ``nan`` (missing, not scored; :attr:`Trajectory.partial`); every other
+    value must be finite. Plain numeric text is parsed by
     :func:`slamnav.io.float_parse.parse_csv_floats` (~7x faster than ``np.loadtxt``, the same
     correctly rounded values)."""
     path = Path(path)
@@ -89,15 +92,17 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
     if tuple(cols[:10]) != BASE_COLUMNS:
         raise LogFormatError(f"header must start with {','.join(BASE_COLUMNS)}", path=path, line=1)
     ncol = len(cols)
+    nan_ok = np.zeros(ncol, bool)
+    nan_ok[4:10] = partial  # v_n..yaw_deg
     data = parse_csv_floats(body, ncol)  # plain numeric CSV (what the writer makes)
-    if data is None:  # anything else: the general parsers, which name a bad line
+    if data is None or not _values_ok(data, nan_ok):  # the general parsers name a bad line
         try:
             lines = io.StringIO(body.decode("utf-8"), newline=None).readlines()
         except UnicodeDecodeError:
             raise LogFormatError("not a text file", path=path) from None
-        data = _fast_parse(lines, ncol)
+        data = _fast_parse(lines, ncol, nan_ok)
         if data is None:
-            data = _checked_parse(lines, ncol, path)
+            data = _checked_parse(lines, ncol, path, nan_ok)
     n = len(data)
     if n == 0:
         raise LogFormatError("no data rows", path=path, line=2)
@@ -114,10 +119,16 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
             kw[fname] = data[:, [idx[nm] for nm in names]] / scale
     return Trajectory(t=data[:, 0] - time_ref_s,
                       lla=np.column_stack([np.radians(data[:, 1:3]), data[:, 3]]),
-                      vel_n=data[:, 4:7], q_nb=euler_to_quat(eul), label=label, **kw)
+                      vel_n=data[:, 4:7], q_nb=euler_to_quat(eul), label=label, partial=partial,
+                      **kw)
 
 
-def _fast_parse(lines: list[str], ncol: int) -> np.ndarray | None:
+def _values_ok(data: np.ndarray, nan_ok: np.ndarray) -> bool:
+    """No infinity anywhere, no NaN outside the columns ``nan_ok`` allows."""
+    return not (np.isinf(data).any() or np.isnan(data[:, ~nan_ok]).any())
+
+
+def _fast_parse(lines: list[str], ncol: int, nan_ok: np.ndarray) -> np.ndarray | None:
     """Vectorised parse; ``None`` when anything is off (then the checked parser names the line)."""
     try:
         with warnings.catch_warnings():
@@ -125,12 +136,12 @@ def _fast_parse(lines: list[str], ncol: int) -> np.ndarray | None:
             data = np.loadtxt(lines, delimiter=",", ndmin=2) if lines else np.empty((0, ncol))
     except (ValueError, UserWarning):
         return None
-    if data.shape[1:] != (ncol,) or not np.isfinite(data).all():
+    if data.shape[1:] != (ncol,) or not _values_ok(data, nan_ok):
         return None
     return data
 
 
-def _checked_parse(lines: list[str], ncol: int, path: Path) -> np.ndarray:
+def _checked_parse(lines: list[str], ncol: int, path: Path, nan_ok: np.ndarray) -> np.ndarray:
     data = np.empty((len(lines), ncol))
     n = 0
     for i, line in enumerate(lines):
@@ -144,7 +155,7 @@ def _checked_parse(lines: list[str], ncol: int, path: Path) -> np.ndarray:
             row = [float(p) for p in parts]
         except ValueError:
             raise LogFormatError(f"not a number in {s[:60]!r}", path=path, line=i + 2) from None
-        if not all(math.isfinite(x) for x in row):
+        if not _values_ok(np.array([row]), nan_ok):
             raise LogFormatError("non-finite value", path=path, line=i + 2)
         data[n] = row
         n += 1

@@ -13,4 +13,6 @@ from ..trajectory_csv import read_trajectory_csv
 
 
 def read_slamnav_truth(path: str | Path, time_ref_s: float) -> Trajectory:
-    return read_trajectory_csv(path, time_ref_s=time_ref_s, label="truth")
+    """A truth file; velocity and attitude may be ``nan`` where the reference lacks them (an
+    RTK-only truth): those are not scored (:attr:`Trajectory.partial`)."""
+    return read_trajectory_csv(path, time_ref_s=time_ref_s, label="truth", partial=True)
