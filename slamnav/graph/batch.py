@@ -32,25 +32,34 @@ class SolveReport:
     events: list[str] = field(default_factory=list)
 
 
-def _lm(graph, init, factorization: str, max_it: int):
+def _lm(graph, init, factorization: str, max_it: int, task=None):
     p = gtsam.LevenbergMarquardtParams()
     p.setMaxIterations(max_it)
     p.setLinearSolverType("MULTIFRONTAL_QR" if factorization == "QR" else "MULTIFRONTAL_CHOLESKY")
     p.setRelativeErrorTol(1e-6)
     p.setAbsoluteErrorTol(1e-6)
+    if task is not None:
+        def hook(iteration: int, error_before: float, error_after: float) -> None:
+            task.set_postfix(f"error {error_after:.6g}")
+            task.advance(1)
+        p.iterationHook = hook
     opt = gtsam.LevenbergMarquardtOptimizer(graph, init, p)
     res = opt.optimize()
     return res, opt.iterations(), opt.error()
 
 
 def optimize(graph: gtsam.NonlinearFactorGraph, init: gtsam.Values, first: str, max_it: int,
-             report: SolveReport) -> gtsam.Values:
-    """LM with the first factorization, falling back to the other on an indeterminant system."""
+             report: SolveReport, task=None) -> gtsam.Values:
+    """LM with the first factorization, falling back to the other on an indeterminant system.
+    ``task`` (a progress task) advances once per iteration, out of at most ``max_it`` per try
+    (LM usually converges sooner)."""
     order = [first, "QR" if first == "CHOLESKY" else "CHOLESKY"]
     last = None
     for i, fac in enumerate(order):
+        if task is not None:
+            task.set_total((i + 1) * max_it)
         try:
-            res, it, err = _lm(graph, init, fac, max_it)
+            res, it, err = _lm(graph, init, fac, max_it, task)
         except RuntimeError as e:
             if not is_indeterminant(e):
                 raise
@@ -118,14 +127,15 @@ def covariance_indices(kf_t: np.ndarray, interval_s: float) -> np.ndarray:
 
 
 def extract_states(values: gtsam.Values, kf_t: np.ndarray, marg=None, cov_idx=None,
-                   report: SolveReport | None = None, graph=None, joint: bool = True) -> KeyframeStates:
+                   report: SolveReport | None = None, graph=None, joint: bool = True,
+                   task=None) -> KeyframeStates:
     """States at keyframes and (where ``marg`` is given) their marginal covariances at the
     ``cov_idx`` keyframes; ``marg`` is a ``gtsam.Marginals`` or a solved ``gtsam.ISAM2`` (same
     queries; isam2 passes its own Bayes tree instead of eliminating the graph again); a failing
     query switches once to the QR fallback, then skips the keyframe (reported). ``joint``: the
     9x9 pose-velocity joint marginal; otherwise pose and velocity blocks separately (no
     cross-covariance) -- gtsam's joint query is ~70x slower on landmark graphs, whose big root
-    clique every query has to pass."""
+    clique every query has to pass. ``task`` (progress) advances once per covariance keyframe."""
     K = kf_t.size
     R, p, v = np.empty((K, 3, 3)), np.empty((K, 3)), np.empty((K, 3))
     bg, ba = np.empty((K, 3)), np.empty((K, 3))
@@ -163,6 +173,8 @@ def extract_states(values: gtsam.Values, kf_t: np.ndarray, marg=None, cov_idx=No
                         ok[i] = False
                         break
                     marg, switched = _qr_marginals(graph, values), True
+            if task is not None:
+                task.advance(1)
         cov_idx, cxv, cb = np.asarray(cov_idx)[ok], cxv[ok], cb[ok]
     return KeyframeStates(t=kf_t, R=R, p=p, v=v, bg=bg, ba=ba,
                           cov_idx=None if cxv is None else np.asarray(cov_idx),

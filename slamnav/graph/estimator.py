@@ -62,16 +62,17 @@ class BatchEstimator:
                     graph.add(f)
         t_build = time.perf_counter() - wall0
         rep = bt.SolveReport()
-        with progress.task("graph: Levenberg-Marquardt", total=None):
-            res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep)
+        with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
+            res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
         t_solve = time.perf_counter() - wall0 - t_build
-        with progress.task("graph: marginals", total=None):
-            marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep)
+        with progress.task("graph: marginals", total=None, unit="kf") as task:
+            marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep)  # spinner
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
             cov_idx = bt.covariance_indices(prob.kf_t, cfg.landmark_covariance_interval_s if with_lm
                                             else cfg.covariance_interval_s)
+            task.set_total(cov_idx.size if marg is not None else 0)
             states = bt.extract_states(res, prob.kf_t, marg, cov_idx if marg is not None else None,
-                                       rep, graph, joint=not with_lm)
+                                       rep, graph, joint=not with_lm, task=task)
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
         traj = to_trajectory(prob.frame, states, prob.seg, log.imu, label="batch")

@@ -122,7 +122,9 @@ class IncrementalEstimator:
         wall0 = time.perf_counter()
         lmb = (LandmarkBuilder(log.landmarks, cfg, online=True)
                if (cfg.use_landmarks and log.landmarks) else None)
-        prob = build_problem(log, cfg, landmark_epochs(log, cfg, online=True) if lmb else None)
+        with progress.task("graph: preintegrate", total=None, unit="kf") as task:
+            prob = build_problem(log, cfg, landmark_epochs(log, cfg, online=True) if lmb else None,
+                                 task)
         if lmb is not None:
             lmb.attach(prob)
         K = prob.n

@@ -36,6 +36,7 @@ log_ = logging.getLogger(__name__)
 _MAX_DIFF_S = 15.0  # s: position differences older than this give no velocity
 _DEADBAND_SIGMAS = 3.0  # input changes within this many noise sigmas are not counted
 _GRAVITY_REFRESH_M = 100.0  # recompute the gravity vector after moving this far (15 urad)
+_PROGRESS_STEP = 100  # keyframes between two progress reports
 
 
 @dataclass(frozen=True)
@@ -285,9 +286,14 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                     v = (g.p_ant_n0[j] - g.p_ant_n0[j - 1]) / (g.t[j] - g.t[j - 1])
                 state = gtsam.NavState(gtsam.Rot3(R), p, v)
             Rs[k], ps[k], vs[k] = R, p, v
-            if progress_task is not None and k % 1000 == 0:
-                progress_task.advance(1000)
+            if progress_task is not None and k % _PROGRESS_STEP == 0:
+                progress_task.advance(_PROGRESS_STEP)
+        if progress_task is not None:  # the last partial step: K - 1 intervals in all
+            progress_task.advance((K - 1) % _PROGRESS_STEP)
         return Rs, ps, vs, pims
+
+    if progress_task is not None:
+        progress_task.set_total(K - 1)
 
     Rs, ps, vs, pims = build(R0)
     if not yaw_known:
@@ -299,6 +305,8 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                 if yaw is not None:
                     yaw_dr = math.atan2(Rs[k][1, 0], Rs[k][0, 0])
                     R0 = frames.euler_to_dcm(np.array([0.0, 0.0, yaw - yaw_dr])) @ R0
+                    if progress_task is not None:  # a second pass from the corrected heading
+                        progress_task.set_total(2 * (K - 1))
                     Rs, ps, vs, pims = build(R0)
                     yaw_known = True
                     break
