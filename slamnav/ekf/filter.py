@@ -20,9 +20,8 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import chi2
-
 from .. import geo
+from ..chi2 import chi2_ppf
 from ..frames import dcm_to_quat, quat_mul, quat_to_dcm, rotvec_to_quat
 from ..ins.alignment import Alignment
 from ..progress import Progress
@@ -87,7 +86,7 @@ class _EpsGuard:
         s, d = self._s, self._d
         hi = self._bound.get(d)
         if hi is None:
-            hi = self._bound[d] = float(chi2.ppf(self.cfg.eps_probability, d))
+            hi = self._bound[d] = chi2_ppf(self.cfg.eps_probability, d)
         if s > hi:
             self.win.clear()
             self._s, self._d = 0.0, 0
@@ -150,7 +149,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     gap_dt = cfg.imu_gap_factor * dtm
     gate_p = cfg.gate_probability
     guard = _EpsGuard(cfg)
-    gate_thr = {d: float(chi2.ppf(gate_p, d)) for d in (3, 6)} if gate_p > 0 else {}
+    gate_thr = {d: chi2_ppf(gate_p, d) for d in (3, 6)} if gate_p > 0 else {}
     lever = np.asarray(lever_arm_b, float).copy()
     zbuf = np.full(6, np.nan)
     consec_rej = 0

@@ -12,8 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2
 
+from ..chi2 import chi2_ppf
 from .errors import NavErrors
 
 NAV_DOF = 9
@@ -31,8 +31,7 @@ class NeesSeries:
 def chi2_interval(dof: int, probability: float = 0.95, n: int = 1) -> tuple[float, float]:
     """Two-sided ``probability`` interval of the mean of ``n`` independent χ²(dof) values."""
     a = (1.0 - probability) / 2.0
-    lo, hi = chi2.ppf([a, 1.0 - a], dof * n) / n
-    return float(lo), float(hi)
+    return chi2_ppf(a, dof * n) / n, chi2_ppf(1.0 - a, dof * n) / n
 
 
 def _error_matrix(err: NavErrors) -> np.ndarray:

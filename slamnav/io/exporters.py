@@ -68,21 +68,28 @@ def write_rtklib_pos(tr: Trajectory, path, time_ref_s: float, *, quality: int = 
     n = len(tr)
     sig = tr.pos_sigma_n if tr.pos_sigma_n is not None else np.zeros((n, 3))
     vsig = tr.vel_sigma_n if tr.vel_sigma_n is not None else np.zeros((n, 3))
-    lat, lon, h = np.degrees(tr.lla[:, 0]), np.degrees(tr.lla[:, 1]), tr.lla[:, 2]
-    v = tr.vel_n
-    t_abs = tr.t + time_ref_s
+    return write_rtklib_rows(path, tr.t + time_ref_s, tr.lla, sig, tr.vel_n, vsig,
+                             np.full(n, quality), program=program)
+
+
+def write_rtklib_rows(path, t_gps_s, lla, sig_n, vel_n, vel_sig_n, quality, *,
+                      program: str = "slamnav") -> Path:
+    """The RTKLIB solution layout of the module doc from arrays: GPS seconds, lla (rad, rad, m),
+    NED sigmas (m), NED velocity (m/s) and its sigmas, quality Q per row."""
+    n = len(t_gps_s)
+    lat, lon, h = np.degrees(lla[:, 0]), np.degrees(lla[:, 1]), lla[:, 2]
     out = [f"% program   : {program}",
-           f"% start time: {gps_seconds_to_calendar(t_abs[0])} GPST" if n else "% (empty)",
+           f"% start time: {gps_seconds_to_calendar(t_gps_s[0])} GPST" if n else "% (empty)",
            "% (lat/lon/height=WGS84/ellipsoidal,Q=1:fix,2:float,3:sbas,4:dgps,5:single,6:ppp,"
            "7:dr,ns=# of satellites)",
            _POS_HEADER]
     for k in range(n):
         out.append(
-            f"{gps_seconds_to_calendar(t_abs[k])} {lat[k]:14.9f} {lon[k]:14.9f} {h[k]:10.4f} "
-            f"{quality:3d} {0:3d} {sig[k, 0]:8.4f} {sig[k, 1]:8.4f} {sig[k, 2]:8.4f} "
+            f"{gps_seconds_to_calendar(t_gps_s[k])} {lat[k]:14.9f} {lon[k]:14.9f} {h[k]:10.4f} "
+            f"{int(quality[k]):3d} {0:3d} {sig_n[k, 0]:8.4f} {sig_n[k, 1]:8.4f} {sig_n[k, 2]:8.4f} "
             f"{0.0:8.4f} {0.0:8.4f} {0.0:8.4f} {0.0:6.2f} {0.0:6.1f} "
-            f"{v[k, 0]:10.5f} {v[k, 1]:10.5f} {-v[k, 2]:10.5f} "
-            f"{vsig[k, 0]:9.5f} {vsig[k, 1]:9.5f} {vsig[k, 2]:9.5f} "
+            f"{vel_n[k, 0]:10.5f} {vel_n[k, 1]:10.5f} {-vel_n[k, 2]:10.5f} "
+            f"{vel_sig_n[k, 0]:9.5f} {vel_sig_n[k, 1]:9.5f} {vel_sig_n[k, 2]:9.5f} "
             f"{0.0:8.5f} {0.0:8.5f} {0.0:8.5f}")
     path = Path(path)
     write_text_atomic(path, "\n".join(out) + "\n")

@@ -1,0 +1,103 @@
+#!/usr/bin/env python
+"""Whole-process speed of ``slamnav run`` on a real car log's size (issue 13).
+
+The log (written once by :func:`slamnav.sim.textlog_case.write_car_size_log`): 510 s of a
+consumer-MEMS IMU at 100 Hz as an EuRoC CSV, 4 Hz RTKLIB ``.pos`` fixes with velocity, and a
+manifest. Each estimator runs as a whole process ``python -m slamnav -q run flight.toml -e NAME``
+``--repeat`` times; the script prints the median wall time, the peak RSS (``os.wait4`` of each
+child) and the phases run.json records (``timings_s``). Targets: ekf <= 2.0 s, batch <= 3.0 s,
+peak RSS <= 200 MB.
+
+``--baseline DIR`` also times the slamnav of another checkout (e.g. ``/work/main``) on the same
+files in the same run (its ``slamnav`` comes first on PYTHONPATH). ``--cold`` first times one ekf
+run with an empty numba cache (the first run after an install).
+
+    .venv/bin/python scripts/bench_process.py [--repeat 5] [--baseline ../main] [--cold]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from slamnav.sim.textlog_case import write_car_size_log
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS_S = {"ekf": 2.0, "batch": 3.0}
+TARGET_RSS_MB = 200.0
+
+
+def run_once(code: Path, manifest: Path, est: str, out: Path, env: dict) -> tuple[float, float]:
+    """(wall s, peak RSS MB) of one whole ``slamnav run`` process."""
+    cmd = [sys.executable, "-m", "slamnav", "-q", "run", str(manifest), "-e", est, "--out", str(out)]
+    t0 = time.perf_counter()
+    p = subprocess.Popen(cmd, cwd=code, env=env, stdout=subprocess.DEVNULL)
+    _, status, ru = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
+    if p.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed with status {p.returncode} (in {code})")
+    return wall, ru.ru_maxrss / 1024.0
+
+
+def phases(out: Path) -> str:
+    run = json.loads((out / "run.json").read_text())
+    t = run.get("timings_s")
+    if not t:
+        return f"estimate {run['wall_time_s']:.2f} (no timings_s)"
+    return "  ".join(f"{k} {v:.2f}" for k, v in t.items())
+
+
+def bench(label: str, code: Path, manifest: Path, estimators, repeat: int, work: Path,
+          cache: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=str(code), NUMBA_CACHE_DIR=str(cache))
+    for est in estimators:
+        out = work / f"{label}-{est}"
+        run_once(code, manifest, est, out, env)  # warm-up: numba cache, OS file cache
+        walls, rss = zip(*(run_once(code, manifest, est, out, env) for _ in range(repeat)))
+        med = statistics.median(walls)
+        bar = TARGETS_S.get(est)
+        verdict = "" if bar is None else f"  (target <= {bar:.1f} s: {'ok' if med <= bar else 'MISSED'})"
+        print(f"{label:9s} {est:6s} median {med:5.2f} s of {repeat} [{min(walls):.2f}..{max(walls):.2f}]"
+              f"  peak RSS {max(rss):5.0f} MB{verdict}")
+        print(f"{'':16s} phases (last run): {phases(out)}")
+
+
+def cold_first_run(label: str, code: Path, manifest: Path, work: Path, cache: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=str(code), NUMBA_CACHE_DIR=str(cache))
+    wall, rss = run_once(code, manifest, "ekf", work / f"{label}-cold", env)
+    print(f"{label:9s} ekf    first run, empty numba cache: {wall:5.2f} s  peak RSS {rss:.0f} MB"
+          f"  (target <= 10 s: {'ok' if wall <= 10.0 else 'MISSED'})")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--estimators", default="ekf,batch,isam2")
+    ap.add_argument("--baseline", type=Path, default=None, help="another checkout to time too")
+    ap.add_argument("--cold", action="store_true", help="also time a first run, empty numba cache")
+    args = ap.parse_args(argv)
+    estimators = args.estimators.split(",")
+    trees = [("this", ROOT)] + ([("baseline", args.baseline.resolve())] if args.baseline else [])
+    with tempfile.TemporaryDirectory(prefix="bench_process_") as tmp:
+        work = Path(tmp)
+        manifest = write_car_size_log(work / "log")
+        print(f"log: {manifest.parent} ({(manifest.parent / 'imu.csv').stat().st_size / 1e6:.1f} MB "
+              f"IMU CSV); python {sys.executable}")
+        for label, code in trees:
+            cache = work / f"numba-{label}"
+            if args.cold:
+                cold_first_run(label, code, manifest, work, cache)
+            bench(label, code, manifest, estimators, args.repeat, work, cache)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
