@@ -12,13 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.csv as pacsv
 import tomli_w
 
 from ..errors import SlamnavError
 from ..types import FlightLog, GnssFixes, ImuSamples
-from .atomic import atomic_path, write_text_atomic
+from .atomic import write_text_atomic
+from .csv_table import write_csv_table
 from .exporters import write_rtklib_rows
 
 EUROC_HEADER = ("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
@@ -34,11 +33,7 @@ def write_euroc_imu(imu: ImuSamples, path, gps_start_s: int) -> Path:
         cols[f"w{ax}"] = imu.gyro[:, j]
     for j, ax in enumerate("xyz"):
         cols[f"a{ax}"] = imu.accel[:, j]
-    path = Path(path)
-    with atomic_path(path) as tmp, pa.OSFile(str(tmp), "wb") as fh:
-        fh.write((EUROC_HEADER + "\n").encode("ascii"))
-        pacsv.write_csv(pa.table(cols), fh, pacsv.WriteOptions(include_header=False))
-    return path
+    return write_csv_table(path, EUROC_HEADER, cols)
 
 
 def write_gnss_pos(gnss: GnssFixes, path, gps_start_s: int) -> Path:

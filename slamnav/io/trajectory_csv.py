@@ -4,16 +4,15 @@ First ten columns ``t,lat_deg,lon_deg,h_m,v_n,v_e,v_d,roll_deg,pitch_deg,yaw_deg
 named extras where the trajectory has them: ``sd_n,sd_e,sd_d`` (m), ``sd_vn,sd_ve,sd_vd`` (m/s),
 ``sd_roll,sd_pitch,sd_yaw`` (deg), ``bg_x,bg_y,bg_z`` (deg/h), ``ba_x,ba_y,ba_z`` (mg) and their
 sigmas ``sd_bg_*``, ``sd_ba_*``. ``t`` is on the log's clock (``t + time_ref_s``). Yaw is written in
-[0, 360). Numbers are written with 17 significant digits (``"%.17g"``, the bytes ``np.savetxt``
-would write, by the faster :func:`slamnav.io.float_text.format_g17`), so a write/read round
-trip is exact to float64 apart from the Euler <-> quaternion conversion.
+[0, 360). Numbers are written in the shortest text that reads back to the same float64
+(pyarrow's CSV writer, :mod:`slamnav.io.csv_table`), so a write/read round trip is exact to
+float64 apart from the Euler <-> quaternion conversion.
 """
 
 from __future__ import annotations
 
 import io
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,13 +20,10 @@ import numpy as np
 from ..errors import LogFormatError
 from ..frames import euler_to_quat, wrap_pi
 from ..types import G0_STD, Trajectory
-from .atomic import atomic_path
-from .float_parse import parse_csv_floats
-from .float_text import format_g17
+from .csv_table import read_float_table, write_csv_table
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
                 "yaw_deg")
-_CHUNK_ROWS = 20000
 _DPH = 180.0 / math.pi * 3600.0  # rad/s -> deg/h
 _MG = 1e3 / G0_STD  # m/s^2 -> mg
 #: (field of Trajectory, column names, scale from internal units to the column's unit)
@@ -62,20 +58,14 @@ def trajectory_table(tr: Trajectory, time_ref_s: float = 0.0) -> tuple[list[str]
 def write_trajectory_csv(tr: Trajectory, path: str | Path, time_ref_s: float = 0.0) -> Path:
     """Write atomically. Returns the path."""
     cols, data = trajectory_table(tr, time_ref_s)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            fh.write((",".join(cols) + "\n").encode("ascii"))
-            for k in range(0, len(data), _CHUNK_ROWS):  # bounded memory for hour-long flights
-                fh.write(format_g17(data[k:k + _CHUNK_ROWS]))
-    return path
+    return write_csv_table(path, ",".join(cols), {c: data[:, j] for j, c in enumerate(cols)})
 
 
 def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = "") -> Trajectory:
     """Read the layout back; ``t`` becomes relative to ``time_ref_s``. Malformed rows raise
     :class:`LogFormatError` with the file and line number. Plain numeric text is parsed by
-    :func:`slamnav.io.float_parse.parse_csv_floats` (~7x faster than ``np.loadtxt``, the same
-    correctly rounded values)."""
+    pyarrow (:func:`slamnav.io.csv_table.read_float_table`, correctly rounded); anything else by
+    the line-by-line parser, which names the bad line."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -89,15 +79,15 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
     if tuple(cols[:10]) != BASE_COLUMNS:
         raise LogFormatError(f"header must start with {','.join(BASE_COLUMNS)}", path=path, line=1)
     ncol = len(cols)
-    data = parse_csv_floats(body, ncol)  # plain numeric CSV (what the writer makes)
-    if data is None:  # anything else: the general parsers, which name a bad line
+    t_col, rest = read_float_table(body, ncol)  # plain numeric CSV (what the writer makes)
+    if t_col is not None:
+        data = np.column_stack([t_col, rest])
+    else:  # anything else: the checked parser, which names the bad line
         try:
             lines = io.StringIO(body.decode("utf-8"), newline=None).readlines()
         except UnicodeDecodeError:
             raise LogFormatError("not a text file", path=path) from None
-        data = _fast_parse(lines, ncol)
-        if data is None:
-            data = _checked_parse(lines, ncol, path)
+        data = _checked_parse(lines, ncol, path)
     n = len(data)
     if n == 0:
         raise LogFormatError("no data rows", path=path, line=2)
@@ -115,19 +105,6 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
     return Trajectory(t=data[:, 0] - time_ref_s,
                       lla=np.column_stack([np.radians(data[:, 1:3]), data[:, 3]]),
                       vel_n=data[:, 4:7], q_nb=euler_to_quat(eul), label=label, **kw)
-
-
-def _fast_parse(lines: list[str], ncol: int) -> np.ndarray | None:
-    """Vectorised parse; ``None`` when anything is off (then the checked parser names the line)."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            data = np.loadtxt(lines, delimiter=",", ndmin=2) if lines else np.empty((0, ncol))
-    except (ValueError, UserWarning):
-        return None
-    if data.shape[1:] != (ncol,) or not np.isfinite(data).all():
-        return None
-    return data
 
 
 def _checked_parse(lines: list[str], ncol: int, path: Path) -> np.ndarray:

@@ -17,16 +17,50 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import LogFormatError
+from ..csv_table import read_float_table
 from .streams import CLOCK_GPST, ImuStream, ReadOptions, check_imu_units, check_increasing
-from .text import iter_data_lines, parse_floats, read_lines, split_fields
+from .text import (decode_text, iter_data_lines, parse_floats, read_text_bytes, split_comment_header,
+                   split_fields)
 
 NS = 1_000_000_000
 
 
 def read_euroc_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:
     path = Path(path)
-    lines = read_lines(path)
-    nums, whole, frac, vals = [], [], [], []
+    raw = read_text_bytes(path)
+    rows = _fast_rows(raw)
+    if rows is None:
+        rows = _checked_rows(decode_text(raw, path).splitlines(), path)
+    nums, ns, data = rows
+    if len(nums) < 2:
+        raise LogFormatError(f"needs at least 2 IMU rows, found {len(nums)}", path=path)
+    whole, rem = np.divmod(ns, NS)
+    if int(whole.max()) > 2**62 // NS:
+        raise LogFormatError("timestamp out of range", path=path)
+    t0 = int(whole[0])
+    t = (whole - t0).astype(float) + rem / NS
+    keep = check_increasing(t, nums, path)
+    data = data[keep]
+    gyro, accel = data[:, 0:3], data[:, 3:6]
+    check_imu_units(gyro, accel, str(path), nums[keep])
+    return ImuStream(t0_s=t0, t=t[keep], gyro=gyro, accel=accel, clock=CLOCK_GPST,
+                     source=str(path), axes=None)
+
+
+def _fast_rows(raw: bytes):
+    """(line numbers, int64 ns, (N, 6) values) by pyarrow for a clean file, else ``None``."""
+    split = split_comment_header(raw, b"#")
+    if split is None:
+        return None
+    n_header, body = split
+    ns, vals = read_float_table(body, 7, first_int64=True)
+    if ns is None or (ns < 0).any():
+        return None
+    return np.arange(len(ns), dtype=np.int64) + n_header + 1, ns, vals
+
+
+def _checked_rows(lines: list[str], path: Path):
+    nums, stamps, vals = [], [], []
     for lineno, s in iter_data_lines(lines, ("#",)):
         f = split_fields(s, ",")
         if len(f) != 7:
@@ -36,22 +70,10 @@ def read_euroc_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuSt
         if not (ts.isascii() and ts.isdigit()):
             raise LogFormatError(f"timestamp must be integer nanoseconds, got {ts[:30]!r}",
                                  path=path, line=lineno)
-        ns = int(ts)
+        if len(ts) > 19 or int(ts) >= 2**63:
+            raise LogFormatError("timestamp out of range", path=path, line=lineno)
         vals.append(parse_floats(f[1:], path, lineno))
-        whole.append(ns // NS)
-        frac.append((ns % NS) / NS)
+        stamps.append(int(ts))
         nums.append(lineno)
-    if len(nums) < 2:
-        raise LogFormatError(f"needs at least 2 IMU rows, found {len(nums)}", path=path)
-    if max(whole) > 2**62 // NS:
-        raise LogFormatError("timestamp out of range", path=path)
-    w = np.asarray(whole, np.int64)
-    t0 = int(w[0])
-    t = (w - t0).astype(float) + np.asarray(frac)
-    lines_a = np.asarray(nums)
-    keep = check_increasing(t, lines_a, path)
-    data = np.asarray(vals)[keep]
-    gyro, accel = data[:, 0:3], data[:, 3:6]
-    check_imu_units(gyro, accel, str(path), lines_a[keep])
-    return ImuStream(t0_s=t0, t=t[keep], gyro=gyro, accel=accel, clock=CLOCK_GPST,
-                     source=str(path), axes=None)
+    return (np.asarray(nums, np.int64), np.asarray(stamps, np.int64),
+            np.asarray(vals, float).reshape(len(vals), 6))

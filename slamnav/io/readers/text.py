@@ -18,6 +18,12 @@ from ...errors import LogFormatError
 def read_lines(path: str | Path) -> list[str]:
     """All lines of a text file (UTF-8, BOM tolerated); missing, unreadable or binary files
     raise LogFormatError."""
+    return decode_text(read_text_bytes(path), path).splitlines()
+
+
+def read_text_bytes(path: str | Path) -> bytes:
+    """The bytes of a text file; missing, unreadable or binary (NUL bytes) files raise
+    LogFormatError."""
     p = Path(path)
     try:
         raw = p.read_bytes()
@@ -29,12 +35,33 @@ def read_lines(path: str | Path) -> list[str]:
         raise LogFormatError(f"cannot read: {e.strerror}", path=p) from None
     if b"\x00" in raw:
         raise LogFormatError("binary data (NUL bytes) in a text log", path=p)
+    return raw
+
+
+def decode_text(raw: bytes, path) -> str:
     try:
-        text = raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = raw[: e.start].count(b"\n") + 1
-        raise LogFormatError("not UTF-8 text", path=p, line=line) from None
-    return text.splitlines()
+        raise LogFormatError("not UTF-8 text", path=Path(path), line=line) from None
+
+
+def split_comment_header(raw: bytes, comment: bytes = b"#") -> tuple[int, bytes] | None:
+    """``(number of header lines, rest)`` when ``raw`` is ASCII, starts with ``comment`` lines
+    and the rest has no blank or comment lines (so data row ``i`` is on line ``header + 1 + i``);
+    else ``None`` (then parse line by line)."""
+    if not raw.isascii():
+        return None
+    pos = n = 0
+    while raw.startswith(comment, pos):
+        nl = raw.find(b"\n", pos)
+        if nl < 0:
+            return None
+        pos, n = nl + 1, n + 1
+    body = raw[pos:].replace(b"\r\n", b"\n")
+    if b"\r" in body or b"\n\n" in body.rstrip(b"\n") or b"\n" + comment in body or body.startswith(b"\n"):
+        return None
+    return n, body
 
 
 def iter_data_lines(lines: list[str], comment: tuple[str, ...] = ("#", "%")) -> Iterator[tuple[int, str]]:

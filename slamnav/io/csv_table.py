@@ -1,0 +1,57 @@
+"""Numeric CSV tables through pyarrow's C++ CSV reader and writer.
+
+- :func:`write_csv_table`: a header line we write ourselves (pyarrow quotes header names), then
+  the columns; float64 values are written in the shortest text that round-trips exactly
+  (``repr``), integers as integers.
+- :func:`read_float_table`: the rows of plain numeric CSV text as a float64 array, or ``None``
+  when anything is off (a field that is not a number, a ragged row, non-finite values): the
+  caller then parses line by line to name the bad line. pyarrow's own messages name rows of a
+  block, not lines of the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+
+from .atomic import atomic_path
+
+
+def write_csv_table(path: str | Path, header: str, columns: Mapping[str, np.ndarray]) -> Path:
+    """Write ``header`` + one line per row of ``columns`` (equal lengths), atomically."""
+    path = Path(path)
+    table = pa.table({k: np.ascontiguousarray(v) for k, v in columns.items()})
+    with atomic_path(path) as tmp, pa.OSFile(str(tmp), "wb") as fh:
+        fh.write((header.rstrip("\n") + "\n").encode("utf-8"))
+        pacsv.write_csv(table, fh, pacsv.WriteOptions(include_header=False))
+    return path
+
+
+def read_float_table(body: bytes, ncol: int, *, first_int64: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(first, rest)`` of headerless comma-separated ``body`` with ``ncol`` columns: ``rest``
+    (N, ncol - 1) float64 and ``first`` the first column (int64 with ``first_int64``, else
+    float64); ``(None, None)`` when the text is not a clean finite numeric table."""
+    names = [f"c{j}" for j in range(ncol)]
+    types = {n: pa.float64() for n in names}
+    if first_int64:
+        types[names[0]] = pa.int64()
+    try:
+        t = pacsv.read_csv(pa.py_buffer(body),
+                           read_options=pacsv.ReadOptions(column_names=names),
+                           parse_options=pacsv.ParseOptions(ignore_empty_lines=True),
+                           convert_options=pacsv.ConvertOptions(column_types=types,
+                                                                strings_can_be_null=False))
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        return None, None
+    if t.num_rows and any(c.null_count for c in t.columns):
+        return None, None
+    first = t.column(0).to_numpy()
+    rest = np.column_stack([t.column(j).to_numpy() for j in range(1, ncol)]) if ncol > 1 \
+        else np.empty((t.num_rows, 0))
+    if not (np.isfinite(rest).all() and (first_int64 or np.isfinite(first).all())):
+        return None, None
+    return first, rest

@@ -1,0 +1,65 @@
+"""pyarrow-backed numeric CSV: exact float64 round trips in the shortest text, clean rejection of
+anything that is not a finite numeric table (the callers then name the bad line)."""
+
+import re
+
+import numpy as np
+import pytest
+
+from slamnav.io.csv_table import read_float_table, write_csv_table
+
+
+def _random_finite_doubles(rng, n):
+    bits = rng.integers(0, 2**63, size=n, dtype=np.int64) * rng.choice([1, -1], size=n)
+    x = bits.view(np.float64)
+    x = x[np.isfinite(x)]
+    special = np.array([0.0, -0.0, 5e-324, 2.2250738585072014e-308, 1e22, 1e23, 0.1, 1 / 3,
+                        9007199254740993.0, 1.7976931348623157e308, 123456789012345680.0])
+    return np.concatenate([special, x, rng.normal(size=n) * 10.0 ** rng.integers(-12, 12, n)])
+
+
+def _sig_digits(text: str) -> int:
+    mant = re.split("[eE]", text.lstrip("-"))[0].replace(".", "").lstrip("0").rstrip("0")
+    return max(len(mant), 1)
+
+
+def test_round_trip_is_bit_exact_and_shortest(tmp_path):
+    rng = np.random.default_rng(7)
+    x = _random_finite_doubles(rng, 20000)
+    x = x[: (x.size // 4) * 4].reshape(-1, 4)
+    p = write_csv_table(tmp_path / "t.csv", "a,b,c,d", {k: x[:, j] for j, k in enumerate("abcd")})
+    lines = p.read_bytes().split(b"\n")
+    assert lines[0] == b"a,b,c,d"
+    first, rest = read_float_table(b"\n".join(lines[1:]), 4)
+    back = np.column_stack([first, rest])
+    np.testing.assert_array_equal(back.view(np.int64), x.view(np.int64))  # bits, incl. -0.0
+    for line, row in zip(lines[1:200], x[:199]):
+        for field, v in zip(line.decode().split(","), row):
+            assert _sig_digits(field) <= _sig_digits(repr(float(v)))  # as short as repr
+
+
+def test_int64_first_column_is_exact(tmp_path):
+    ns = np.array([1440288000000000000, 1440288000010000001, 2**62], dtype=np.int64)
+    p = write_csv_table(tmp_path / "i.csv", "#ts,v", {"ts": ns, "v": np.array([0.5, 1.5, 2.5])})
+    body = p.read_bytes().split(b"\n", 1)[1]
+    first, rest = read_float_table(body, 2, first_int64=True)
+    np.testing.assert_array_equal(first, ns)
+    np.testing.assert_array_equal(rest[:, 0], [0.5, 1.5, 2.5])
+
+
+@pytest.mark.parametrize("body", [
+    b"1,2,3\n4,5\n",  # ragged
+    b"1,2,3\n4,x,6\n",  # not a number
+    b"1,2,3\n4,nan,6\n",  # non-finite
+    b"1,2,3\n4,inf,6\n",
+    b"1,2,3\n4,,6\n",  # empty field
+    b"1,2,3\n# comment\n",
+])
+def test_anything_unusual_is_refused_for_the_checked_parser(body):
+    assert read_float_table(body, 3) == (None, None)
+
+
+def test_blank_lines_and_crlf_are_fine():
+    first, rest = read_float_table(b"1,2,3\r\n\r\n4,5,6\r\n\n", 3)
+    np.testing.assert_array_equal(first, [1.0, 4.0])
+    np.testing.assert_array_equal(rest, [[2.0, 3.0], [5.0, 6.0]])
