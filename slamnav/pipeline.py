@@ -3,6 +3,11 @@
 ``run_log_to_dir`` is the one place that turns a :class:`RunResult` into files: trajectory.csv,
 map.csv/map.ply, metrics.json (when the log has truth), run.json (written last: its presence means
 the folder is complete) and optionally run.rrd. Every file is written atomically.
+
+run.json's ``timings_s`` splits the wall time of a run into phases: ``import`` (from the
+process's start to the estimator's modules being loaded, interpreter start-up included),
+``load`` (reading the log), ``estimate`` (the estimator) and ``write`` (every output file but
+run.json itself). ``import`` and ``load`` are null when the caller passed a loaded log.
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import platform
 import resource
 import sys
@@ -80,6 +86,16 @@ def resample(tr: Trajectory, rate_hz: float) -> Trajectory:
     return tr.select(idx)
 
 
+def process_age_s() -> float | None:
+    """Seconds since this process started (Linux ``/proc``; ``None`` elsewhere)."""
+    try:
+        stat = Path("/proc/self/stat").read_text()
+        start_ticks = int(stat.rsplit(")", 1)[1].split()[19])  # field 22: starttime
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
 def _peak_rss_mb() -> float:
     r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return r / 1024.0 if sys.platform != "darwin" else r / 1024.0 / 1024.0
@@ -112,8 +128,10 @@ def write_json(path: Path, data: dict) -> None:
 
 def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: SlamnavConfig, *,
                    log_path: str | Path | None = None, progress: Progress = NULL_PROGRESS,
-                   rerun_path: str | Path | None = None) -> RunSummary:
-    """Run ``estimator`` on ``log`` (without its truth) and write the output folder."""
+                   rerun_path: str | Path | None = None,
+                   timings_s: dict | None = None) -> RunSummary:
+    """Run ``estimator`` on ``log`` (without its truth) and write the output folder.
+    ``timings_s`` may carry the ``import`` and ``load`` phases the caller measured."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stale = out / RUN_JSON
@@ -125,6 +143,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
     result = est.run(log.without_truth(), config, progress)
     wall = time.perf_counter() - t_start
     cpu = time.process_time() - cpu_start
+    t_write = time.perf_counter()
     files: list[Path] = []
 
     tr = resample(result.trajectory, config.output.rate_hz)
@@ -148,6 +167,8 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         files.append(rr_path)
 
     d = result.diagnostics
+    timings = {"import": None, "load": None, **(timings_s or {}), "estimate": wall,
+               "write": time.perf_counter() - t_write}
     run = {
         "estimator": estimator,
         "slamnav_version": __version__,
@@ -158,6 +179,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         "t_span_s": list(log.t_span),
         "wall_time_s": wall,
         "cpu_time_s": cpu,
+        "timings_s": timings,
         "imu_samples": len(log.imu),
         "imu_samples_per_wall_s": len(log.imu) / wall if wall > 0 else None,
         "realtime_factor": log.duration_s / wall if wall > 0 else None,
@@ -194,10 +216,14 @@ def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
                     config: SlamnavConfig, *, progress: Progress = NULL_PROGRESS,
                     rerun_path: str | Path | None = None) -> RunSummary:
     """``load_log`` + ``run_log_to_dir`` (what ``slamnav run`` and the batch workers do)."""
+    get_estimator(estimator)  # the estimator's modules: the end of the import phase
+    t_import = process_age_s()
+    t0 = time.perf_counter()
     lp = resolve_log_path(log_path)
     log = load_log(lp)
+    timings = {"import": t_import, "load": time.perf_counter() - t0}
     return run_log_to_dir(log, estimator, out_dir, config, log_path=lp, progress=progress,
-                          rerun_path=rerun_path)
+                          rerun_path=rerun_path, timings_s=timings)
 
 
 __all__ = ["RunSummary", "load_log", "run_log_to_dir", "run_path_to_dir", "outputs_complete",

@@ -12,7 +12,7 @@ import dataclasses
 from pathlib import Path
 
 from ..io.text_log import write_text_log
-from .scenario import LandmarksSpec, load_scenario, scenario_path
+from .scenario import LandmarksSpec, Scenario, load_scenario, scenario_path
 from .simulate import simulate
 
 #: GPS seconds of the first sample (2025-08-27 00:00:00 GPST)
@@ -20,13 +20,15 @@ GPS_START_S = 1_440_288_000
 IMU_GRADE = "consumer-mems"
 
 
-def write_car_size_log(out_dir, *, seed: int = 0, duration_s: float = 510.0,
-                       imu_rate_hz: float = 100.0, gnss_rate_hz: float = 4.0) -> Path:
-    """Simulate and write the log; returns the manifest's path."""
+def car_size_scenario(imu_rate_hz: float = 100.0, gnss_rate_hz: float = 4.0) -> Scenario:
     sc = load_scenario(scenario_path("long_flight"))
-    sc = dataclasses.replace(
+    return dataclasses.replace(
         sc, name="car_size_text_log", landmarks=LandmarksSpec(),
         imu=dataclasses.replace(sc.imu, rate_hz=imu_rate_hz, grade=IMU_GRADE, belief=None),
         gnss=dataclasses.replace(sc.gnss, rate_hz=gnss_rate_hz, outages=()))
-    log = simulate(sc, seed=seed, duration_s=duration_s)
+
+
+def write_car_size_log(out_dir, *, seed: int = 0, duration_s: float = 510.0) -> Path:
+    """Simulate and write the log; returns the manifest's path."""
+    log = simulate(car_size_scenario(), seed=seed, duration_s=duration_s)
     return write_text_log(log, out_dir, gps_start_s=GPS_START_S, noise_preset=IMU_GRADE)
