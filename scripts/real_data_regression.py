@@ -65,7 +65,7 @@ format = "kitti-gtsam"   # FLU axes, fixed by the format
 # KittiEquivBiasedImu_metadata.txt: accel 0.01 m/s^2/sqrt(Hz), gyro 1.75e-4 rad/s/sqrt(Hz),
 # bias random walks 1.67e-4 m/s^2/sqrt(s) and 2.91e-6 rad/s/sqrt(s), as boundary units
 # (a random walk = an 'instability' reached after 1 h with a huge correlation time)
-noise = {{ gyro_arw_deg_per_sqrt_h = 0.6016, accel_vrw_mps_per_sqrt_h = 0.6, gyro_bias_sigma_deg_per_h = 36.0, accel_bias_sigma_mg = 1.02, bias_corr_time_s = 1e9 }}
+noise = {{ gyro_arw_deg_per_sqrt_h = 0.6016, accel_vrw_mps_per_sqrt_h = 0.6, gyro_bias_sigma_deg_per_h = 36.0, accel_bias_sigma_mg = 1.02, bias_corr_time_s = inf }}
 
 [gnss]
 path = "{gps}"
