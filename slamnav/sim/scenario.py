@@ -18,7 +18,10 @@ from typing import Literal
 
 from ..configtools import from_dict, loads_toml, read_text
 from ..errors import ConfigError
-from ..resources import scenario_names, shipped_path
+from ..resources import datasets_dir, scenario_names, shipped_path
+
+#: the folder of the shipped scenarios (kept for callers of the old name; :mod:`slamnav.resources`)
+DATASETS_DIR = datasets_dir()
 
 SEGMENT_KINDS = ("straight", "climb", "turn", "accelerate", "waypoint", "loiter", "terminal")
 
