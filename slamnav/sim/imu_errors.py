@@ -262,7 +262,7 @@ def truth_dict(spec: ImuSpec, mag: ImuErrorMagnitudes, e: DrawnErrors) -> dict:
         "gyro_bias_inrun_model": spec.bias_model,
         "gyro_bias_instability_dph": mag.gyro_bias_instability_dph,
         "accel_bias_instability_mg": mag.accel_bias_instability_mg,
-        "bias_corr_time_s": mag.bias_corr_time_s,
+        "bias_corr_time_s": opt(mag.bias_corr_time_s, True),  # null: infinite (strict JSON)
         "gyro_arw_deg_per_sqrt_h": mag.gyro_arw_deg_per_sqrt_h,
         "accel_vrw_mps_per_sqrt_h": mag.accel_vrw_mps_per_sqrt_h,
         "gyro_range_dps": opt(mag.gyro_range_dps, spec.saturation),

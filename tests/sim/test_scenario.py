@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -147,6 +148,10 @@ def test_infinite_correlation_time_is_accepted():
     sc = scenario_from(STRAIGHT, extra="[imu.errors]\ngyro_bias_instability_dph = 0.5\n"
                        "bias_corr_time_s = inf\n", base=BASE.replace('"perfect"', '"tactical"'))
     assert math.isinf(sc.imu.errors.bias_corr_time_s)
-    noise = simulate(sc, duration_s=2.0).meta.imu_noise
+    log = simulate(sc, duration_s=2.0)
+    noise = log.meta.imu_noise
     assert math.isinf(noise.bias_corr_time_s)
+    # strict JSON (no Infinity) in imu_errors_truth.json
+    assert log.imu_errors_truth["bias_corr_time_s"] is None
+    json.dumps(log.imu_errors_truth, allow_nan=False)
     assert noise.gyro_bias_rw * 60.0 == pytest.approx(math.radians(0.5) / 3600.0, rel=1e-12)
