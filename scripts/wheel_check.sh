@@ -14,8 +14,8 @@ log() { printf '[wheel_check] %s\n' "$*" >&2; }
 
 # a copy of the work tree, so that no stale build/ folder leaks into the wheel
 mkdir -p "$TMP/src" "$TMP/dist" "$TMP/work"
-tar -C "$ROOT" --exclude=./.venv --exclude=./build --exclude='*.egg-info' --exclude=__pycache__ \
-    -cf - . | tar -C "$TMP/src" -xf -
+tar -C "$ROOT" --exclude=./.git --exclude=./.venv --exclude=./build --exclude=./demo_out \
+    --exclude=./out --exclude=./.hypothesis --exclude='*.egg-info' --exclude=__pycache__ -cf - . | tar -C "$TMP/src" -xf -
 log "building the wheel"
 "$PY" -m pip wheel -q --no-deps -w "$TMP/dist" "$TMP/src"
 WHEEL=$(ls "$TMP/dist"/slamnav-*.whl)
