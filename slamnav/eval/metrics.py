@@ -27,8 +27,7 @@ A truth that lacks velocity or attitude (``nan`` in its file, e.g. RTK positions
 :attr:`Trajectory.partial`) is scored on what it has: RMS values are over the epochs where the
 truth has the quantity; a quantity the truth lacks at every evaluated epoch is not reported
 (its keys, the 9-dof NEES and, without attitude, the RPE, which needs the true attitude, are
-absent) and
-``truth_lacks`` names it (``"attitude"``, ``"velocity, attitude"``).
+absent) and ``truth_lacks`` names it (``"attitude"``, ``"velocity, attitude"``).
 """
 
 from __future__ import annotations
