@@ -3,8 +3,8 @@
 outages, scored against GNSS epochs the estimator did not see.
 
 Datasets
-- ``walk``: the shipped ``datasets/real/rtklib_walk_0827`` (:func:`slamnav.resources.walk_manifest`): a
-  handheld u-blox RTK + consumer-MEMS log, 134 s. Reference: the RTK *fixed* (Q=1) epochs.
+- ``walk``: the shipped ``datasets/real/rtklib_walk_0827``
+  (:func:`slamnav.resources.walk_manifest`): a handheld u-blox RTK + consumer-MEMS log, 134 s. Reference: the RTK *fixed* (Q=1) epochs.
 - ``kitti``: the KITTI IMU/GPS files of the gtsam wheel (471 s, car, 1 Hz GPS). Reference: the GPS
   fixes (RTK-grade OXTS). The IMU noise is the one of the files' ``_metadata.txt``.
 

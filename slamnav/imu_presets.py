@@ -83,8 +83,9 @@ def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
 
     Explicit keys override the preset; with no preset every key except :data:`OPTIONAL_KEYS`
     must be given. ``bias_corr_time_s = inf`` (TOML ``inf``) is the random walk (as any value
-    above 1e7 s): the bias std grows to the bias sigma in one hour. Unknown keys, unknown presets
-    and negative or non-finite values (but that ``inf``) raise :class:`ConfigError` naming the key."""
+    above 1e7 s): the bias std grows to the bias sigma in one hour. Unknown keys, unknown
+    presets and negative or non-finite values (but that ``inf``) raise :class:`ConfigError`
+    naming the key."""
     spec = dict(spec)
     preset = spec.pop("preset", None)
     for k in spec:

@@ -22,7 +22,8 @@ OUTSIDE = re.compile(r"\.\./shared|/work/|['\"]shared['\"]|SHARED_DATA")
 
 
 def test_packages_list_every_source_package():
-    found = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / "slamnav").rglob("__init__.py")}
+    found = {".".join(p.parent.relative_to(REPO).parts)
+             for p in (REPO / "slamnav").rglob("__init__.py")}
     assert found | {"slamnav.datasets"} == set(SETUPTOOLS["packages"])
     assert SETUPTOOLS["package-dir"] == {"slamnav.datasets": "datasets"}
 
@@ -46,17 +47,17 @@ def test_installed_layout_finds_the_package_data(tmp_path):
     """The wheel's layout (``site/slamnav/datasets``), with an unrelated top-level ``datasets``
     package beside it, imported from another folder: the package data are found."""
     site = tmp_path / "site"
-    shutil.copytree(REPO / "slamnav", site / "slamnav", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(REPO / "datasets", site / "slamnav" / "datasets",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    skip = shutil.ignore_patterns("__pycache__")
+    shutil.copytree(REPO / "slamnav", site / "slamnav", ignore=skip)
+    shutil.copytree(REPO / "datasets", site / "slamnav" / "datasets", ignore=skip)
     (site / "datasets").mkdir()
     (site / "datasets" / "__init__.py").write_text("")
     work = tmp_path / "elsewhere"
     work.mkdir()
     code = ("from slamnav.resources import datasets_dir, scenario_names, walk_manifest;"
             "from slamnav.sim import scenario_path;"
-            "print(datasets_dir()); print(scenario_path('paper_uav')); print(walk_manifest().is_file());"
-            "print(','.join(scenario_names()))")
+            "print(datasets_dir()); print(scenario_path('paper_uav'));"
+            "print(walk_manifest().is_file()); print(','.join(scenario_names()))")
     env = {**os.environ, "PYTHONPATH": str(site)}
     out = subprocess.run([sys.executable, "-c", code], cwd=work, env=env, capture_output=True,
                          text=True, check=True).stdout.splitlines()

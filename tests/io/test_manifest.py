@@ -158,7 +158,8 @@ def test_infinite_correlation_time_is_the_random_walk(tmp_path):
     assert n["inf"].accel_bias_rw == pytest.approx(n["1e9"].accel_bias_rw, rel=1e-12)
     for bad in ("0.0", "-inf", "nan", "-5.0"):
         with pytest.raises(ConfigError, match="bias_corr_time_s") as ei:
-            load_manifest(_manifest(tmp_path, noise=f'{{ preset = "tactical", bias_corr_time_s = {bad} }}'))
+            load_manifest(_manifest(
+                tmp_path, noise=f'{{ preset = "tactical", bias_corr_time_s = {bad} }}'))
         assert "flight.toml" in str(ei.value)
 
 
