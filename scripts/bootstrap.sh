@@ -5,7 +5,8 @@
 #   scripts/bootstrap.sh setup            only set up
 # Set-up (idempotent, fast when already done): the Debian packages a bare machine lacks
 # (libusb-1.0-0 for open3d, libgomp1, libgl1; python3-venv if venv is missing), a virtual
-# environment in .venv, and slamnav installed in it with its test extras.
+# environment in .venv, slamnav installed in it with its test extras, and its numba kernels
+# compiled into numba's cache (`slamnav warmup`), so that no first run pauses to compile.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
@@ -52,6 +53,17 @@ setup() {
       log "pip install failed; the full log is $pip_log"
       exit 1
     fi
+    echo "$want" > "$stamp"
+  fi
+  warm
+}
+
+warm() {  # again whenever a kernel's source may have changed (numba would recompile it)
+  local stamp="$VENV/.slamnav-warm" want
+  want=$(cat pyproject.toml slamnav/ins/*.py slamnav/ekf/*.py | sha256sum | cut -d' ' -f1)
+  if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+    log "compiling the numba kernels into their cache (once per install: about a minute)"
+    "$VENV/bin/slamnav" -q warmup >&2
     echo "$want" > "$stamp"
   fi
 }

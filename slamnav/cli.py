@@ -171,6 +171,16 @@ def demo(out: Path = typer.Option(Path("demo_out"), "--out", help="Output folder
     typer.echo(f"recording: {s.recording_path}  (open with: slamnav view {s.recording_path})")
 
 
+@app.command()
+@_user_errors
+def warmup():
+    """Compile the numba kernels into numba's cache now (once per install), not in a first run."""
+    from .warmup import warm_kernel_cache
+    r = warm_kernel_cache(_progress())
+    typer.echo(f"numba kernels ready in {r.seconds:.1f} s ({', '.join(r.entry_kernels)}); "
+               f"cache: {', '.join(r.cache_dirs)}")
+
+
 EXPORT_FORMATS = ("tum", "rtklib-pos", "geojson", "kml")
 
 

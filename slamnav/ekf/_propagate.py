@@ -110,7 +110,10 @@ def _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc
     for i in range(n):
         for j in range(n):
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    Phi_seg[:, :] = Phi @ Phi_seg
+    Ps = Phi @ Phi_seg
+    for i in range(n):  # element copy: a slice assignment compiles numba's shape-error text
+        for j in range(n):
+            Phi_seg[i, j] = Ps[i, j]
 
 
 @njit(cache=True)

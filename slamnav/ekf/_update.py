@@ -16,6 +16,7 @@ from numba import njit
 from ..geo import OMEGA_E
 from ..ins._kernels import quat_to_dcm_s, qmul_s, radii_s, rotvec_quat_s
 from ..types import G0_STD
+from ._linalg import cholesky, quad_form_inv, right_solve
 
 
 @njit(cache=True)
@@ -123,7 +124,7 @@ def nis_kernel(P, z, H, Rd):
     S = H @ P @ H.T
     for i in range(z.size):
         S[i, i] += Rd[i]
-    return z @ np.linalg.solve(S, z)
+    return quad_form_inv(cholesky(S), z)
 
 
 @njit(cache=True)
@@ -142,17 +143,17 @@ def _innovation_cov(P, H, Rd):
 
 
 @njit(cache=True)
-def _schmidt_joseph(P, PHt, S, H, Rd, z, n_est):
+def _schmidt_joseph(P, PHt, L, H, Rd, z, n_est):
     """Schmidt-Kalman update in Joseph form, in place; returns the correction ``dx`` (n).
 
     The gain ``K = P H^T S^-1`` has its rows of the consider states (indices ``>= n_est``)
     zeroed: they are never estimated, so their covariance block ``P_cc`` is left exactly as it
     was, while the cross block ``P_xc`` is updated with the estimated states' gain. The Joseph
     form ``(I - K H) P (I - K H)^T + K R K^T`` is the covariance of any gain, the suboptimal
-    Schmidt gain included."""
+    Schmidt gain included. ``L`` is the Cholesky factor of the innovation covariance ``S``."""
     n = P.shape[0]
     m = z.size
-    K = np.linalg.solve(S, PHt.T).T
+    K = right_solve(PHt, L)
     for i in range(n_est, n):
         for j in range(m):
             K[i, j] = 0.0
@@ -180,8 +181,8 @@ def schmidt_update(P, H, Rd, z, n_est):
     """Linear Schmidt-Kalman update of ``P`` (in place) with ``z`` (m), ``H`` (m, n), diagonal
     ``Rd`` (m); states ``>= n_est`` are consider states. Returns ``(dx, nis)``."""
     PHt, S = _innovation_cov(P, H, Rd)
-    nis = z @ np.linalg.solve(S, z)
-    return _schmidt_joseph(P, PHt, S, H, Rd, z, n_est), nis
+    L = cholesky(S)
+    return _schmidt_joseph(P, PHt, L, H, Rd, z, n_est), quad_form_inv(L, z)
 
 
 @njit(cache=True)
@@ -198,10 +199,11 @@ def gnss_update(nav, par, P, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib,
     for i in range(m):
         z_out[i] = z[i]
     PHt, S = _innovation_cov(P, H, Rd)
-    nis = z @ np.linalg.solve(S, z)
+    L = cholesky(S)
+    nis = quad_form_inv(L, z)
     if threshold >= 0.0 and nis > threshold:
         return nis, False
-    dx = _schmidt_joseph(P, PHt, S, H, Rd, z, n - cons_code.size)
+    dx = _schmidt_joseph(P, PHt, L, H, Rd, z, n - cons_code.size)
     # closed-loop feedback
     r_m, r_n = radii_s(nav[0])
     h = nav[2]

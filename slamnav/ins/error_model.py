@@ -197,7 +197,10 @@ def nav_F_ned_kernel(lat, h, vn, ve, vd, fn, fe, fd, out):
     Ti[0, 6] = r_m
     Ti[2, 7] = -1.0
     Ti[1, 8] = r_n * c
-    out[:, :] = Ti @ Fp @ T
+    M = Ti @ Fp @ T
+    for i in range(9):  # element copy: a slice assignment compiles numba's shape-error text
+        for j in range(9):
+            out[i, j] = M[i, j]
     # + d(T^-1)/dt T on the position block
     lat_dot = vn / r_m
     h_dot = -vd
