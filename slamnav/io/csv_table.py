@@ -2,7 +2,8 @@
 
 - :func:`write_csv_table`: a header line we write ourselves (pyarrow quotes header names), then
   the columns; float64 values are written in the shortest text that round-trips exactly
-  (``repr``), integers as integers.
+  (``repr``), integers as integers. pyarrow's writer is single-threaded: large tables are
+  formatted in row slices on a few threads (it releases the GIL) and written in order.
 - :func:`read_float_table`: the rows of plain numeric CSV text as a float64 array, or ``None``
   when anything is off (a field that is not a number, a ragged row, non-finite values): the
   caller then parses line by line to name the bad line. pyarrow's own messages name rows of a
@@ -11,6 +12,8 @@
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Mapping
 
@@ -20,15 +23,32 @@ import pyarrow.csv as pacsv
 
 from .atomic import atomic_path
 
+_ROWS_PER_THREAD = 20_000
+_MAX_THREADS = 4
+
 
 def write_csv_table(path: str | Path, header: str, columns: Mapping[str, np.ndarray]) -> Path:
     """Write ``header`` + one line per row of ``columns`` (equal lengths), atomically."""
     path = Path(path)
     table = pa.table({k: np.ascontiguousarray(v) for k, v in columns.items()})
+    n = table.num_rows
+    k = max(1, min(_MAX_THREADS, os.cpu_count() or 1, n // _ROWS_PER_THREAD))
+    parts = [table.slice(i * n // k, (i + 1) * n // k - i * n // k) for i in range(k)]
     with atomic_path(path) as tmp, pa.OSFile(str(tmp), "wb") as fh:
         fh.write((header.rstrip("\n") + "\n").encode("utf-8"))
-        pacsv.write_csv(table, fh, pacsv.WriteOptions(include_header=False))
+        if k == 1:
+            pacsv.write_csv(table, fh, pacsv.WriteOptions(include_header=False))
+        else:
+            with ThreadPoolExecutor(k) as pool:
+                for buf in pool.map(_csv_bytes, parts):
+                    fh.write(buf)
     return path
+
+
+def _csv_bytes(table: pa.Table) -> pa.Buffer:
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False))
+    return sink.getvalue()
 
 
 def read_float_table(body: bytes, ncol: int, *, first_int64: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:

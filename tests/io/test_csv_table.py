@@ -63,3 +63,15 @@ def test_blank_lines_and_crlf_are_fine():
     first, rest = read_float_table(b"1,2,3\r\n\r\n4,5,6\r\n\n", 3)
     np.testing.assert_array_equal(first, [1.0, 4.0])
     np.testing.assert_array_equal(rest, [[2.0, 3.0], [5.0, 6.0]])
+
+
+def test_large_tables_written_in_slices_keep_row_order(tmp_path):
+    n = 90_001  # several slices on a multi-core machine
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=n)
+    p = write_csv_table(tmp_path / "big.csv", "i,x", {"i": np.arange(n), "x": x})
+    lines = p.read_bytes().split(b"\n")
+    assert lines[0] == b"i,x" and lines[-1] == b"" and len(lines) == n + 2
+    first, rest = read_float_table(b"\n".join(lines[1:]), 2)
+    np.testing.assert_array_equal(first, np.arange(n))
+    np.testing.assert_array_equal(rest[:, 0], x)
