@@ -4,12 +4,13 @@
 The log (written once by :func:`slamnav.sim.textlog_case.write_car_size_log`): 510 s of a
 consumer-MEMS IMU at 100 Hz as an EuRoC CSV, 4 Hz RTKLIB ``.pos`` fixes with velocity, and a
 manifest. Each estimator runs as a whole process ``python -m slamnav -q run flight.toml -e NAME``
-``--repeat`` times; the script prints the median wall time, the peak RSS (``os.wait4`` of each
-child) and the phases run.json records (``timings_s``). Targets: ekf <= 2.0 s, batch <= 3.0 s,
+``--repeat`` times; the script prints the median wall and CPU time, the peak RSS (``os.wait4``
+of each child) and the phases run.json records (``timings_s``). Targets: ekf <= 2.0 s, batch <= 3.0 s,
 peak RSS <= 200 MB.
 
 ``--baseline DIR`` also times the slamnav of another checkout (e.g. ``/work/main``) on the same
-files in the same run (its ``slamnav`` comes first on PYTHONPATH). ``--cold`` first times one ekf
+files in the same run (its ``slamnav`` comes first on PYTHONPATH), the runs of the two
+interleaved so that a shared machine's load hits both alike. ``--cold`` first times one ekf
 run with an empty numba cache (the first run after an install).
 
     .venv/bin/python scripts/bench_process.py [--repeat 5] [--baseline ../main] [--cold]
@@ -27,24 +28,24 @@ import tempfile
 import time
 from pathlib import Path
 
-from slamnav.sim.textlog_case import write_car_size_log
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from slamnav.sim.textlog_case import write_car_size_log  # noqa: E402
 TARGETS_S = {"ekf": 2.0, "batch": 3.0}
 TARGET_RSS_MB = 200.0
 
 
-def run_once(code: Path, manifest: Path, est: str, out: Path, env: dict) -> tuple[float, float]:
-    """(wall s, peak RSS MB) of one whole ``slamnav run`` process."""
+def run_once(tree: Tree, manifest: Path, est: str, out: Path) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak RSS MB) of one whole ``slamnav run`` process."""
     cmd = [sys.executable, "-m", "slamnav", "-q", "run", str(manifest), "-e", est, "--out", str(out)]
     t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, cwd=code, env=env, stdout=subprocess.DEVNULL)
+    p = subprocess.Popen(cmd, cwd=tree.code, env=tree.env, stdout=subprocess.DEVNULL)
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)
-    if p.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed with status {p.returncode} (in {code})")
-    return wall, ru.ru_maxrss / 1024.0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed (in {tree.code})")
+    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0
 
 
 def phases(out: Path) -> str:
@@ -55,26 +56,34 @@ def phases(out: Path) -> str:
     return "  ".join(f"{k} {v:.2f}" for k, v in t.items())
 
 
-def bench(label: str, code: Path, manifest: Path, estimators, repeat: int, work: Path,
-          cache: Path) -> None:
-    env = dict(os.environ, PYTHONPATH=str(code), NUMBA_CACHE_DIR=str(cache))
-    for est in estimators:
-        out = work / f"{label}-{est}"
-        run_once(code, manifest, est, out, env)  # warm-up: numba cache, OS file cache
-        walls, rss = zip(*(run_once(code, manifest, est, out, env) for _ in range(repeat)))
-        med = statistics.median(walls)
+class Tree:
+    def __init__(self, label: str, code: Path, work: Path):
+        self.label, self.code = label, code
+        self.env = dict(os.environ, PYTHONPATH=str(code), NUMBA_CACHE_DIR=str(work / f"numba-{label}"))
+
+
+def bench(trees, manifest: Path, est: str, repeat: int, work: Path) -> None:
+    """Runs of the trees interleaved (a, b, a, b, ...) so that the machine's load hits all alike."""
+    rows = {t.label: [] for t in trees}
+    for t in trees:
+        run_once(t, manifest, est, work / f"{t.label}-{est}")  # warm-up: numba cache, OS cache
+    for _ in range(repeat):
+        for t in trees:
+            rows[t.label].append(run_once(t, manifest, est, work / f"{t.label}-{est}"))
+    for t in trees:
+        wall, cpu, rss = zip(*rows[t.label])
+        med = statistics.median(wall)
         bar = TARGETS_S.get(est)
         verdict = "" if bar is None else f"  (target <= {bar:.1f} s: {'ok' if med <= bar else 'MISSED'})"
-        print(f"{label:9s} {est:6s} median {med:5.2f} s of {repeat} [{min(walls):.2f}..{max(walls):.2f}]"
-              f"  peak RSS {max(rss):5.0f} MB{verdict}")
-        print(f"{'':16s} phases (last run): {phases(out)}")
+        print(f"{t.label:9s} {est:6s} wall median {med:5.2f} s [{min(wall):.2f}..{max(wall):.2f}]  "
+              f"CPU median {statistics.median(cpu):5.2f} s  peak RSS {max(rss):4.0f} MB{verdict}")
+        print(f"{'':16s} phases (last run): {phases(work / f'{t.label}-{est}')}")
 
 
-def cold_first_run(label: str, code: Path, manifest: Path, work: Path, cache: Path) -> None:
-    env = dict(os.environ, PYTHONPATH=str(code), NUMBA_CACHE_DIR=str(cache))
-    wall, rss = run_once(code, manifest, "ekf", work / f"{label}-cold", env)
-    print(f"{label:9s} ekf    first run, empty numba cache: {wall:5.2f} s  peak RSS {rss:.0f} MB"
-          f"  (target <= 10 s: {'ok' if wall <= 10.0 else 'MISSED'})")
+def cold_first_run(tree: Tree, manifest: Path, work: Path) -> None:
+    wall, cpu, rss = run_once(tree, manifest, "ekf", work / f"{tree.label}-cold")
+    print(f"{tree.label:9s} ekf    first run, empty numba cache: wall {wall:5.2f} s  CPU {cpu:5.2f} s  "
+          f"peak RSS {rss:.0f} MB  (target <= 10 s: {'ok' if wall <= 10.0 else 'MISSED'})")
 
 
 def main(argv=None) -> int:
@@ -91,11 +100,11 @@ def main(argv=None) -> int:
         manifest = write_car_size_log(work / "log")
         print(f"log: {manifest.parent} ({(manifest.parent / 'imu.csv').stat().st_size / 1e6:.1f} MB "
               f"IMU CSV); python {sys.executable}")
-        for label, code in trees:
-            cache = work / f"numba-{label}"
-            if args.cold:
-                cold_first_run(label, code, manifest, work, cache)
-            bench(label, code, manifest, estimators, args.repeat, work, cache)
+        trees = [Tree(label, code, work) for label, code in trees]
+        for t in trees if args.cold else ():
+            cold_first_run(t, manifest, work)
+        for est in estimators:
+            bench(trees, manifest, est, args.repeat, work)
     return 0
 
 
