@@ -257,11 +257,43 @@ def montecarlo(scenario: str = typer.Argument(...),
 
 
 def main() -> None:
+    """The ``slamnav`` entry point. It ends the process with ``os._exit`` once the other threads
+    have finished, the atexit handlers have run and stdio is flushed: the interpreter's own
+    teardown after a numba/LLVM run costs 1-3 s per process (measured in docs/performance.md) and
+    does nothing for the outputs, which are written atomically and closed by then."""
     try:
         app()
+        code = 0
     except KeyboardInterrupt:
         typer.echo("slamnav: interrupted", err=True)
-        sys.exit(EXIT_INTERRUPTED)
+        code = EXIT_INTERRUPTED
+    except SystemExit as e:
+        code = _exit_code(e.code)
+    _exit_now(code)
+
+
+def _exit_code(code) -> int:
+    """``sys.exit`` semantics: None is 0, an int itself, anything else is printed and 1."""
+    if code is None or isinstance(code, int):
+        return code or 0
+    print(code, file=sys.stderr)
+    return 1
+
+
+def _exit_now(code: int) -> None:
+    import atexit
+    import os
+    import threading
+    for t in threading.enumerate():  # what the interpreter would wait for before atexit
+        if t is not threading.current_thread() and not t.daemon:
+            t.join()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

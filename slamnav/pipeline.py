@@ -4,10 +4,11 @@
 map.csv/map.ply, metrics.json (when the log has truth), run.json (written last: its presence means
 the folder is complete) and optionally run.rrd. Every file is written atomically.
 
-run.json's ``timings_s`` splits the wall time of a run into phases: ``import`` (from the
-process's start to the estimator's modules being loaded, interpreter start-up included),
-``load`` (reading the log), ``estimate`` (the estimator) and ``write`` (every output file but
-run.json itself). ``import`` and ``load`` are null when the caller passed a loaded log.
+run.json's ``timings_s`` splits the wall time of a run into phases: ``import`` (for the first
+run of a process, from the process's start to the estimator's modules being loaded,
+interpreter start-up included; for later runs of a long-lived worker, the estimator's own
+imports), ``load`` (reading the log), ``estimate`` (the estimator) and ``write`` (every output
+file but run.json itself). ``import`` and ``load`` are null when the caller passed a loaded log.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from .types import FlightLog, Trajectory
 log_ = logging.getLogger(__name__)
 
 RUN_JSON = "run.json"
+_RUNS_IN_PROCESS: list[str] = []  # run_path_to_dir calls so far (the first one pays the imports)
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,8 +218,12 @@ def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
                     config: SlamnavConfig, *, progress: Progress = NULL_PROGRESS,
                     rerun_path: str | Path | None = None) -> RunSummary:
     """``load_log`` + ``run_log_to_dir`` (what ``slamnav run`` and the batch workers do)."""
+    t0 = time.perf_counter()
     get_estimator(estimator)  # the estimator's modules: the end of the import phase
-    t_import = process_age_s()
+    t_import = time.perf_counter() - t0
+    if not _RUNS_IN_PROCESS:
+        t_import = process_age_s() or t_import
+    _RUNS_IN_PROCESS.append(estimator)
     t0 = time.perf_counter()
     lp = resolve_log_path(log_path)
     log = load_log(lp)

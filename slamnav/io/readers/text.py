@@ -59,7 +59,8 @@ def split_comment_header(raw: bytes, comment: bytes = b"#") -> tuple[int, bytes]
             return None
         pos, n = nl + 1, n + 1
     body = raw[pos:].replace(b"\r\n", b"\n")
-    if b"\r" in body or b"\n\n" in body.rstrip(b"\n") or b"\n" + comment in body or body.startswith(b"\n"):
+    if (b"\r" in body or b"\n\n" in body.rstrip(b"\n") or b"\n" + comment in body
+            or body.startswith(b"\n")):
         return None
     return n, body
 
