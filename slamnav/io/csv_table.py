@@ -51,7 +51,7 @@ def _csv_bytes(table: pa.Table) -> pa.Buffer:
     return sink.getvalue()
 
 
-def read_float_table(body: bytes, ncol: int, *, first_int64: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
+def read_float_table(body: bytes | memoryview, ncol: int, *, first_int64: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
     """``(first, rest)`` of headerless comma-separated ``body`` with ``ncol`` columns: ``rest``
     (N, ncol - 1) float64 and ``first`` the first column (int64 with ``first_int64``, else
     float64); ``(None, None)`` when the text is not a clean finite numeric table."""

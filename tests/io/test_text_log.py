@@ -76,3 +76,12 @@ def test_run_json_has_the_phase_timings(text_log, tmp_path):
     assert all(v > 0 for v in t.values()), t
     assert t["estimate"] == run["wall_time_s"]
     assert sum(t.values()) <= wall  # phases of the one process, which also wrote run.json
+
+
+def test_euroc_crlf_file_reads_the_same(text_log, tmp_path):
+    imu_csv = text_log.parent / "imu.csv"
+    p = tmp_path / "imu.csv"
+    p.write_bytes(imu_csv.read_bytes().replace(b"\n", b"\r\n"))
+    a, b = read_euroc_imu(imu_csv), read_euroc_imu(p)
+    for name in ("t", "gyro", "accel"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))

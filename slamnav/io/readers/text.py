@@ -46,23 +46,30 @@ def decode_text(raw: bytes, path) -> str:
         raise LogFormatError("not UTF-8 text", path=Path(path), line=line) from None
 
 
-def split_comment_header(raw: bytes, comment: bytes = b"#") -> tuple[int, bytes] | None:
+def split_comment_header(raw: bytes, comment: bytes = b"#") -> tuple[int, memoryview] | None:
     """``(number of header lines, rest)`` when ``raw`` is ASCII, starts with ``comment`` lines
     and the rest has no blank or comment lines (so data row ``i`` is on line ``header + 1 + i``);
-    else ``None`` (then parse line by line)."""
+    else ``None`` (then parse line by line). ``rest`` is a view of ``raw`` (of a copy with
+    ``\\n`` line ends for CRLF text)."""
     if not raw.isascii():
         return None
+    if b"\r" in raw:
+        raw = raw.replace(b"\r\n", b"\n")
+        if b"\r" in raw:
+            return None
     pos = n = 0
     while raw.startswith(comment, pos):
         nl = raw.find(b"\n", pos)
         if nl < 0:
             return None
         pos, n = nl + 1, n + 1
-    body = raw[pos:].replace(b"\r\n", b"\n")
-    if (b"\r" in body or b"\n\n" in body.rstrip(b"\n") or b"\n" + comment in body
-            or body.startswith(b"\n")):
+    end = len(raw)
+    while end > pos and raw[end - 1] == 0x0A:  # trailing newlines (no copy, unlike rstrip)
+        end -= 1
+    if (raw.startswith(b"\n", pos) or raw.find(b"\n\n", pos, end) >= 0
+            or raw.find(b"\n" + comment, pos) >= 0):
         return None
-    return n, body
+    return n, memoryview(raw)[pos:]
 
 
 def iter_data_lines(lines: list[str], comment: tuple[str, ...] = ("#", "%")) -> Iterator[tuple[int, str]]:
