@@ -69,7 +69,9 @@ def warm_kernel_cache(progress: Progress = NULL_PROGRESS) -> WarmupReport:
         if not getattr(importlib.import_module(mod), name).signatures:
             raise SlamnavError(f"warm-up did not compile {mod}.{name}")
         entries.append(f"{mod}.{name}")
-    dirs = sorted({str(d._cache._cache_path) for d in kernel_dispatchers()})
+    # numba has no public accessor for a dispatcher's cache folder
+    paths = (getattr(getattr(d, "_cache", None), "_cache_path", None) for d in kernel_dispatchers())
+    dirs = sorted({str(p) for p in paths if p is not None})
     seconds = time.perf_counter() - t0
     log.info("numba kernels ready in %.1f s, cache in %s", seconds, ", ".join(dirs))
     return WarmupReport(seconds=seconds, entry_kernels=tuple(entries), cache_dirs=tuple(dirs))
