@@ -43,12 +43,16 @@ class RunDiagnostics:
     latencies_s: np.ndarray | None = None
     series: Mapping[str, TimeSeries] = field(default_factory=dict)
     events: tuple[tuple[float, str], ...] = ()
+    #: (t_start, t_end) s of every standstill the estimator detected (run.json ``standstills``)
+    standstills: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self):
         object.__setattr__(self, "counters", MappingProxyType(dict(self.counters)))
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
         object.__setattr__(self, "series", MappingProxyType(dict(self.series)))
         object.__setattr__(self, "events", tuple(self.events))
+        object.__setattr__(self, "standstills", tuple((float(a), float(b))
+                                                      for a, b in self.standstills))
 
 
 @dataclass(frozen=True, eq=False)

@@ -103,8 +103,23 @@ class EkfConfig:
     # ---- initialisation
     #: "auto" (coarse alignment from the data) or "config" (the init_* fields below)
     init_mode: str = "auto"
-    #: length of the static window used for levelling / gyrocompassing, s
+    #: longest part of the initial standstill averaged for levelling / gyrocompassing and the
+    #: static gyro bias, s
     align_static_s: float = 5.0
+    # ---- standstills (slamnav/ins/standstill.py; ZUPT / ZARU in slamnav/ekf/standstill_updates.py)
+    #: zero-velocity and zero-angular-rate updates during every detected standstill
+    standstill_updates: bool = True
+    #: a standstill's gyro / accelerometer spread bound, in white-noise spreads of the grade
+    standstill_gyro_factor: float = 4.0
+    standstill_accel_factor: float = 6.0
+    #: GNSS horizontal speed below which a block can be a standstill, m/s
+    standstill_max_speed_mps: float = 0.2
+    #: interval of the ZUPT / ZARU updates inside a standstill, s
+    zupt_interval_s: float = 0.5
+    #: 1-sigma of the zero velocity, m/s
+    zupt_sigma_mps: float = 0.02
+    #: floor on the 1-sigma of the zero angular rate (vibration), added to ARW / sqrt(T), deg/h
+    zaru_sigma_floor_dph: float = 1.0
     #: heading from gyrocompassing only if its predicted 1-sigma is below this, deg
     gyrocompass_max_sigma_deg: float = 5.0
     #: GNSS horizontal speed above which the course gives the heading, m/s
@@ -131,7 +146,9 @@ class EkfConfig:
         for k in ("cov_output_interval_s", "cov_rate_hz", "imu_gap_factor", "instrument_rw_time_s",
                   "align_static_s", "align_min_speed_mps", "align_course_sigma_deg",
                   "gyrocompass_max_sigma_deg", "init_pos_sigma_m", "init_vel_sigma_mps",
-                  "eps_max_inflation", "consider_window_s"):
+                  "eps_max_inflation", "consider_window_s", "standstill_gyro_factor",
+                  "standstill_accel_factor", "standstill_max_speed_mps", "zupt_interval_s",
+                  "zupt_sigma_mps", "zaru_sigma_floor_dph"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 bad(k, f"must be a finite number > 0, got {v}")

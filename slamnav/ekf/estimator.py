@@ -23,11 +23,13 @@ from ..estimator import RunDiagnostics, RunResult, TimeSeries
 from ..frames import euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
 from ..ins.alignment import Alignment, coarse_alignment
 from ..ins.mechanization import increments_from_rates
+from ..ins.standstill import StillThresholds, detect_standstills
 from ..progress import NULL_PROGRESS, Progress
 from ..types import FlightLog, Trajectory
 from .filter import ForwardResult, run_forward
 from .inputs import clean_gnss, clean_imu
 from .rts import rts_backward
+from .standstill_updates import StandstillUpdater
 from .states import StateLayout, build_layout
 
 log = logging.getLogger(__name__)
@@ -57,9 +59,15 @@ class EkfEstimator:
         counters["gnss_nonfinite_dropped"] = n_bad
         meta = log_.meta
         layout = build_layout(cfg, meta.imu_noise)
-        align = initial_state(t, gyro, accel, gnss, meta, config)
+        stills = detect_standstills(t, gyro, accel, meta.imu_noise, gnss, StillThresholds(
+            gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
+            max_speed_mps=cfg.standstill_max_speed_mps))
+        align = initial_state(t, gyro, accel, gnss, meta, config, stills)
         dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
-        fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress)
+        zs = (StandstillUpdater(t, dth, dvel, dt, stills, align.k0, align.static_span, cfg, layout)
+              if cfg.standstill_updates else None)
+        fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
+                          zs)
         counters.update(fwd.counters)
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events
         traj_f = _trajectory(t, fwd, layout, cfg, label=f"{self.name}-forward" if self.smooth else self.name)
@@ -75,13 +83,16 @@ class EkfEstimator:
                   "n_states": float(layout.n), "n_noise_inputs": float(layout.n_noise),
                   "n_consider_states": float(layout.n_consider),
                   "state_blocks": "+".join(layout.names()), "alignment": align.method}
-        diag = RunDiagnostics(counters=counters, values=values, series=_series(fwd), events=events)
+        counters["standstills"] = len(stills)
+        diag = RunDiagnostics(counters=counters, values=values, series=_series(fwd), events=events,
+                              standstills=tuple((s.t_start, s.t_end) for s in stills))
         note = (f"IMU rate ({values['imu_rate_hz']:.1f} Hz) from the alignment epoch t="
                 f"{t[align.k0]:.3f} s; sigmas per covariance step ({cfg.cov_rate_hz:g} Hz)")
         return RunResult(self.name, traj, None, extra, diag, note)
 
 
-def initial_state(t, gyro, accel, gnss, meta, config: SlamnavConfig) -> Alignment:
+def initial_state(t, gyro, accel, gnss, meta, config: SlamnavConfig,
+                  standstills=None) -> Alignment:
     cfg = config.ekf
     if cfg.init_mode == "config":
         t0 = cfg.init_time_s[0] if cfg.init_time_s else t[0]
@@ -96,7 +107,8 @@ def initial_state(t, gyro, accel, gnss, meta, config: SlamnavConfig) -> Alignmen
                             static_s=cfg.align_static_s,
                             gyrocompass_max_sigma_deg=cfg.gyrocompass_max_sigma_deg,
                             min_speed_mps=cfg.align_min_speed_mps,
-                            course_sigma_deg=cfg.align_course_sigma_deg)
+                            course_sigma_deg=cfg.align_course_sigma_deg,
+                            standstills=standstills)
 
 
 def euler_sigma(q_nb, att_var_n):
@@ -147,7 +159,7 @@ def _trajectory(t, fwd: ForwardResult, layout: StateLayout, cfg, label: str) -> 
 
 
 def _smoothed(t, fwd: ForwardResult, layout: StateLayout, cfg, label: str) -> Trajectory:
-    e_s, e_m, P_s = rts_backward(fwd.P_plus, fwd.P_minus, fwd.Phi, fwd.dx)
+    e_s, e_m, P_s = rts_backward(fwd.P_plus, fwd.P_minus, fwd.Phi, fwd.dx, fwd.restart)
     k0 = fwd.k0
     ks = np.arange(k0, t.size)
     tk = t[fwd.ep_k]

@@ -29,6 +29,7 @@ from ..progress import Progress
 from ..types import GnssFixes
 from . import _propagate, _update
 from .config import EkfConfig
+from .standstill_updates import StandstillUpdater
 from .states import StateLayout
 
 log = logging.getLogger(__name__)
@@ -50,6 +51,8 @@ class ForwardResult:
     counters: dict = field(default_factory=dict)
     series: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
+    #: (E,) epochs where part of the state was re-initialised (the RTS pass does not cross them)
+    restart: np.ndarray | None = None
 
 
 def apply_correction(nav: np.ndarray, par: np.ndarray, dx: np.ndarray, par_index: np.ndarray):
@@ -104,15 +107,29 @@ def inflate(P: np.ndarray, rho: float) -> None:
     P[:, :9] *= r
 
 
+def initial_covariance(align: Alignment, layout: StateLayout):
+    """``(par (18,), P (n, n))`` at the start: the alignment's navigation sigmas, the layout's
+    instrument priors, and the static gyro bias (estimate and covariance) where the alignment
+    has one."""
+    par = np.zeros(18)
+    P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2,
+                                layout.consider_sigma0 ** 2]))
+    if align.gyro_bias is not None:
+        par[0:3] = align.gyro_bias.b_g
+        if layout.has("gyro_bias"):
+            sl = layout.slice("gyro_bias")
+            P[sl, sl] = align.gyro_bias.cov
+    return par, P
+
+
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
-                cfg: EkfConfig, lever_arm_b, progress: Progress) -> ForwardResult:
+                cfg: EkfConfig, lever_arm_b, progress: Progress,
+                standstill: StandstillUpdater | None = None) -> ForwardResult:
     n = layout.n_total  # estimated states + Schmidt consider states
     N = t.size
     k0 = align.k0
     nav = np.concatenate([align.lla, align.v_n, dcm_to_quat(align.R_nb)])
-    par = np.zeros(18)
-    P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2,
-                                layout.consider_sigma0 ** 2]))
+    par, P = initial_covariance(align, layout)
     sig_idx = [i for i in range(9)]
     for b in ("gyro_bias", "accel_bias"):
         if layout.has(b):
@@ -124,7 +141,8 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     out_sig[k0] = np.sqrt(np.diag(P)[sig_idx])
     counters = dict(gnss_used=0, gnss_rejected=0, gnss_quality_skipped=0, gnss_outside_span=0,
                     gnss_velocity_used=0, gnss_position_only=0, eps_mode_engagements=0,
-                    gate_reopened=0, cov_steps=0, heading_resets=0)
+                    gate_reopened=0, cov_steps=0, heading_resets=0, zupt_used=0,
+                    zupt_rejected=0, zaru_used=0, zaru_rejected=0)
     events: list[tuple[float, str]] = []
     # ---- GNSS schedule
     fix_k = np.zeros(0, dtype=np.int64)
@@ -143,7 +161,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
         fix_vel = np.array(gnss.vel_n, dtype=float)
     t_cov = np.arange(t[k0], t[-1] + 1e-9, cfg.cov_output_interval_s)
     k_cov = np.unique(np.clip(np.searchsorted(t, t_cov, side="left"), k0, N - 1))
-    bounds = np.unique(np.concatenate([fix_k, k_cov, [k0, N - 1]]))
+    zk = standstill.k if standstill is not None else np.zeros(0, dtype=np.int64)
+    zset = set(zk.tolist())
+    bounds = np.unique(np.concatenate([fix_k, k_cov, zk, [k0, N - 1]]))
     bounds = bounds[bounds >= k0]
     dtm = float(np.median(dt[k0 + 1:])) if N - k0 > 2 else 0.01
     n_cov = max(1, int(round(1.0 / (dtm * cfg.cov_rate_hz))))
@@ -166,6 +186,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     P_plus = np.empty((E, n, n))
     Phis = np.empty((E, n, n))
     dxs = np.zeros((E, n))
+    restart = np.zeros(E, dtype=bool)
     par_k = [k0]
     par_hist = [par.copy()]
     ser = {k: [] for k in ("nis", "innov_pos", "innov_vel", "gated", "eps")}
@@ -190,8 +211,10 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 tg = float(gnss.t[j])
                 has_v = bool(use_vel[j])
                 if pending and has_v and math.hypot(*gnss.vel_n[j, :2]) >= cfg.align_min_speed_mps:
-                    _heading_reset(nav, P, gnss.vel_n[j], math.radians(cfg.align_course_sigma_deg))
+                    dx_ep += _heading_reset(nav, P, gnss.vel_n[j],
+                                            math.radians(cfg.align_course_sigma_deg))
                     pending = False
+                    restart[e] = True
                     counters["heading_resets"] += 1
                     events.append((tg, "heading initialised from the GNSS course"))
                 psig = np.maximum(gnss.pos_sigma_n[j], cfg.gnss_pos_sigma_floor_m)
@@ -233,6 +256,10 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 ser["innov_vel"].append((tg, zbuf[3], zbuf[4], zbuf[5]))
                 ser["gated"].append((tg, 1.0 if accept else 0.0))
                 ser["eps"].append((tg, 1.0 if guard.engaged or rho is not None else 0.0))
+            if b in zset:
+                standstill.update(int(b), nav, par, P, dx_ep, counters)
+                par_k.append(b)
+                par_hist.append(par.copy())
             out_nav[b] = nav
             out_sig[b] = np.sqrt(np.maximum(np.diag(P)[sig_idx], 0.0))
             P_plus[e] = P
@@ -241,18 +268,24 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
         events.append((float(t[-1]), "heading never initialised: the GNSS course was never "
                                      "available above ekf.align_min_speed_mps"))
     return ForwardResult(k0, out_nav, out_sig, sig_idx, np.array(par_k), np.array(par_hist),
-                         ep_k, P_minus, P_plus, Phis, dxs, counters, ser, events)
+                         ep_k, P_minus, P_plus, Phis, dxs, counters, ser, events, restart)
 
 
 def _heading_reset(nav, P, vel_n, sigma):
     """Rotate the attitude about the NED down axis so that the heading equals the GNSS course;
-    the yaw error's covariance restarts at ``sigma`` and decorrelates from the rest."""
+    the yaw error's covariance restarts at ``sigma`` and decorrelates from the rest. Returns the
+    jump as a correction ``dx`` (n,) in the convention of :func:`apply_correction`
+    (``X_after = X_before - dx``), which the RTS pass needs to relate the errors across it."""
     R = quat_to_dcm(nav[6:10])
     yaw = math.atan2(R[1, 0], R[0, 0])
-    d = math.atan2(vel_n[1], vel_n[0]) - yaw
+    d = math.remainder(math.atan2(vel_n[1], vel_n[0]) - yaw, 2.0 * math.pi)
     q = quat_mul(rotvec_to_quat(np.array([0.0, 0.0, d])), nav[6:10])
+    dx = np.zeros(P.shape[0])
+    dx[3:6] = nav[3:6] - vel_n
+    dx[8] = -d
     nav[6:10] = q / np.linalg.norm(q)
     nav[3:6] = vel_n
     P[8, :] = 0.0
     P[:, 8] = 0.0
     P[8, 8] = sigma ** 2
+    return dx

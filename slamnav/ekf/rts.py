@@ -19,9 +19,12 @@ from __future__ import annotations
 import numpy as np
 
 
-def rts_backward(P_plus, P_minus, Phi, dx):
+def rts_backward(P_plus, P_minus, Phi, dx, restart=None):
     """Returns ``(e_s (E, n), e_minus_s (E, n), P_s (E, n, n))`` (see the module docstring);
-    ``e_minus_s[0]`` equals ``e_s[0] + dx[0]``."""
+    ``e_minus_s[0]`` equals ``e_s[0] + dx[0]``. ``restart`` (E,) bool: epochs at which the
+    forward pass re-initialised part of its state (a heading reset from the GNSS course: a jump
+    far outside the linearisation); the backward pass does not cross them, so the epochs
+    before keep the forward solution."""
     E, n, _ = P_plus.shape
     e_s = np.zeros((E, n))
     e_m = np.zeros((E, n))
@@ -29,6 +32,9 @@ def rts_backward(P_plus, P_minus, Phi, dx):
     P_s[-1] = P_plus[-1]
     e_m[-1] = dx[-1]
     for i in range(E - 2, -1, -1):
+        if restart is not None and restart[i + 1]:
+            P_s[i] = P_plus[i]
+            continue
         Pm = 0.5 * (P_minus[i + 1] + P_minus[i + 1].T)
         # C = P+ Phi^T Pm^-1  <=>  Pm C^T = Phi P+
         try:

@@ -1,12 +1,14 @@
 """Initialisation without truth: coarse alignment from the IMU and the GNSS.
 
-- **Static start** (an initial still period of at least 1 s and at most ``static_s``: 0.5 s
-  blocks of low gyro and accelerometer spread, GNSS speed below 0.3 m/s where it is known): roll and pitch by *levelling* (the mean specific
+- **Static start** (the start sample lies in a standstill of :mod:`slamnav.ins.standstill`;
+  its first ``static_s`` seconds are averaged): roll and pitch by *levelling* (the mean specific
   force points up: ``roll = atan2(-f_y, -f_z)``, ``pitch = atan2(f_x, hypot(f_y, f_z))``, body
   FRD); heading by *gyrocompassing* (the levelled mean rate points to the north:
   ``yaw = atan2(-w_y, w_x)`` in the levelled frame) when the IMU grade allows it, i.e. when
   ``sqrt(b_g^2 + ARW^2 / T) / (Omega_E cos(lat))`` is below ``gyrocompass_max_sigma_deg``;
   otherwise the heading stays *pending* and is taken from the GNSS course once the vehicle moves.
+  The gyro bias prior comes from the static mean rate (:mod:`slamnav.ins.static_bias`: the
+  vertical axis fully, the horizontal ones only when not gyrocompassing, to the Earth-rate limit).
 - **Moving start**: roll 0, pitch from the flight-path angle, heading from the GNSS course (if
   the speed is above ``min_speed_mps``, else pending).
 
@@ -25,6 +27,8 @@ from ..errors import EstimatorError
 from ..frames import euler_to_dcm
 from ..geo import OMEGA_E
 from ..types import GnssFixes, ImuNoiseSpec
+from .standstill import detect_standstills
+from .static_bias import StaticBias, static_gyro_bias
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,6 +40,10 @@ class Alignment:
     sigma: np.ndarray  #: (9,) 1-sigma of [dp_n m, dv_n m/s, dtheta_n rad]
     heading_pending: bool  #: heading unknown: reset from the GNSS course once moving
     method: str  #: e.g. "static levelling + gyrocompassing"
+    #: static estimate of the gyro bias (the filter's prior for it), None after a moving start
+    gyro_bias: StaticBias | None = None
+    #: (t_start, t_end) of the standstill the alignment averaged, None after a moving start
+    static_span: tuple[float, float] | None = None
 
 
 def level(f_mean) -> tuple[float, float]:
@@ -59,35 +67,21 @@ def gyrocompass_sigma(noise: ImuNoiseSpec, lat: float, duration_s: float) -> flo
     return math.inf if horiz <= 0 else math.atan2(rate_err, horiz)
 
 
-GYRO_STILL_STD = 0.02  #: rad/s, per axis, over a 0.5 s block
-ACCEL_STILL_STD = 0.3  #: m/s^2
-
-
-def _static_window(t, gyro, accel, k0: int, static_s: float) -> np.ndarray:
-    """Mask of the initial still period from sample k0: consecutive 0.5 s blocks whose gyro and
-    accelerometer spread stay below the thresholds, at most ``static_s`` long, at least 1 s
-    (an empty mask otherwise)."""
-    t = np.asarray(t, float)
-    mask = np.zeros(t.size, dtype=bool)
+def _alignment_window(t, k0: int, standstills, static_s: float) -> np.ndarray:
+    """Mask of the standstill that holds the start sample ``k0`` (at most its first
+    ``static_s`` seconds; it may begin before ``k0``); an empty mask when the start moves."""
     t0 = float(t[k0])
-    end = t0
-    while end < t0 + static_s - 1e-9:
-        blk = (t >= end) & (t < end + 0.5)
-        if blk.sum() < 3:
-            break
-        if (np.max(np.std(gyro[blk], axis=0)) >= GYRO_STILL_STD
-                or np.max(np.std(accel[blk], axis=0)) >= ACCEL_STILL_STD):
-            break
-        end += 0.5
-    if end - t0 >= 1.0 - 1e-9:
-        mask = (t >= t0) & (t < end)
-    return mask
+    for s in standstills:
+        if s.t_start - 1e-9 <= t0 <= s.t_end:
+            return (t >= s.t_start) & (t <= min(s.t_end, s.t_start + static_s))
+    return np.zeros(t.size, dtype=bool)
 
 
 def coarse_alignment(t, gyro, accel, gnss: GnssFixes, noise: ImuNoiseSpec, lever_arm_b, *,
                      static_s: float, gyrocompass_max_sigma_deg: float, min_speed_mps: float,
-                     course_sigma_deg: float) -> Alignment:
-    """Initial state at the first GNSS fix (see the module docstring)."""
+                     course_sigma_deg: float, standstills=None) -> Alignment:
+    """Initial state at the first GNSS fix (see the module docstring). ``standstills``: the
+    log's :func:`~slamnav.ins.standstill.detect_standstills` (detected here when None)."""
     if gnss is None or len(gnss) == 0:
         raise EstimatorError("coarse alignment needs at least one GNSS fix; give the initial "
                              "state in the configuration (ekf.init_mode = 'config')")
@@ -95,7 +89,9 @@ def coarse_alignment(t, gyro, accel, gnss: GnssFixes, noise: ImuNoiseSpec, lever
     k0 = int(max(0, np.searchsorted(t, gnss.t[0], side="right") - 1))
     j0 = int(np.searchsorted(gnss.t, t[k0], side="left"))
     j0 = min(j0, len(gnss) - 1)
-    win = _static_window(t, gyro, accel, k0, static_s)
+    if standstills is None:
+        standstills = detect_standstills(t, gyro, accel, noise, gnss)
+    win = _alignment_window(t, k0, standstills, static_s)
     w_win, f_win = np.asarray(gyro)[win], np.asarray(accel)[win]
     lat = float(gnss.lla[j0, 0])
     g = float(geo.normal_gravity(lat, gnss.lla[j0, 2]))
@@ -112,6 +108,7 @@ def coarse_alignment(t, gyro, accel, gnss: GnssFixes, noise: ImuNoiseSpec, lever
     speed_h = float(np.hypot(v0[0], v0[1]))
     course_sig = math.radians(course_sigma_deg)
     pending = False
+    bias, static_span = None, None
     if static:
         roll, pitch = level(f_win.mean(axis=0))
         tilt_sig = max(noise.accel_bias_total_sigma / g, 1e-4) + 2e-3
@@ -123,7 +120,11 @@ def coarse_alignment(t, gyro, accel, gnss: GnssFixes, noise: ImuNoiseSpec, lever
             method = "static levelling + gyrocompassing"
         else:
             yaw, yaw_sig, pending = 0.0, math.radians(30.0), True
-            method = "static levelling; heading from the GNSS course once moving"
+            method = ("static levelling + gyro bias from the static mean; heading from the "
+                      "GNSS course once moving")
+        bias = static_gyro_bias(w_win.mean(axis=0), roll, pitch, lat, dur, noise,
+                                heading_known=not pending)
+        static_span = (float(t[win][0]), float(t[win][-1]))
         v0 = np.zeros(3)
         vel_sig = np.full(3, 0.05)
     else:
@@ -141,4 +142,5 @@ def coarse_alignment(t, gyro, accel, gnss: GnssFixes, noise: ImuNoiseSpec, lever
     R_nb = euler_to_dcm(np.array([roll, pitch, yaw]))
     lla = geo.ned_offset_to_lla(gnss.lla[j0], -(R_nb @ np.asarray(lever_arm_b, float)))
     sigma = np.concatenate([pos_sig, vel_sig, [tilt_sig, tilt_sig, yaw_sig]])
-    return Alignment(k0, lla, np.asarray(v0, float), R_nb, sigma, pending, method)
+    return Alignment(k0, lla, np.asarray(v0, float), R_nb, sigma, pending, method, bias,
+                     static_span)

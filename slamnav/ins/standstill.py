@@ -1,0 +1,114 @@
+"""Standstill detection over a whole log, from IMU statistics and the GNSS speed.
+
+The log is cut into blocks of ``window_s``. A block is *still* when
+
+- the spread (standard deviation per axis) of the gyro is below ``gyro_factor`` times the
+  white-noise spread the grade predicts at the sample rate, ``ARW sqrt(f_s)`` (rad/s), and the
+  accelerometer spread below ``accel_factor`` times ``VRW sqrt(f_s)`` (m/s^2): vibration and
+  hand-held wobble raise both by one to two orders of magnitude;
+- the mean specific force has the magnitude of gravity within ``3 sigma_ba + 0.05`` m/s^2 (a
+  steady turn or a steady acceleration has a low spread but not ``|f| = g``);
+- every GNSS fix with a velocity inside the block has a horizontal speed below
+  ``max_speed_mps`` (where the log has no GNSS velocity, the IMU decides alone).
+
+Runs of consecutive still blocks at least ``min_s`` long are the standstills, returned as
+``(t_start, t_end)`` intervals on the log's clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import geo
+from ..types import GnssFixes, ImuNoiseSpec
+
+
+@dataclass(frozen=True)
+class StillThresholds:
+    window_s: float = 0.5  #: block length, s
+    min_s: float = 1.0  #: shortest standstill reported, s
+    gyro_factor: float = 4.0  #: gyro spread bound, in white-noise spreads
+    accel_factor: float = 6.0  #: accelerometer spread bound, in white-noise spreads
+    max_speed_mps: float = 0.2  #: GNSS horizontal speed bound, m/s
+
+
+@dataclass(frozen=True)
+class Standstill:
+    t_start: float
+    t_end: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_end - self.t_start
+
+
+def _block_edges(t: np.ndarray, window_s: float) -> np.ndarray:
+    """Sample indices where the blocks start (and the end index ``t.size``)."""
+    starts = np.arange(t[0], t[-1], window_s)
+    return np.unique(np.append(np.searchsorted(t, starts, side="left"), t.size))
+
+
+def _still_blocks(t, gyro, accel, noise: ImuNoiseSpec, lat: float, h: float,
+                  th: StillThresholds, edges: np.ndarray) -> np.ndarray:
+    fs = 1.0 / float(np.median(np.diff(t)))
+    g_lim = th.gyro_factor * noise.gyro_arw * math.sqrt(fs)
+    a_lim = th.accel_factor * noise.accel_vrw * math.sqrt(fs)
+    g_mag = float(geo.normal_gravity(lat, h))
+    f_tol = 3.0 * noise.accel_bias_total_sigma + 0.05
+    ok = np.zeros(edges.size - 1, dtype=bool)
+    for i in range(edges.size - 1):
+        a, b = int(edges[i]), int(edges[i + 1])
+        if b - a < 3:
+            continue
+        w, f = gyro[a:b], accel[a:b]
+        ok[i] = (float(np.max(np.std(w, axis=0))) < g_lim
+                 and float(np.max(np.std(f, axis=0))) < a_lim
+                 and abs(float(np.linalg.norm(f.mean(axis=0))) - g_mag) < f_tol)
+    return ok
+
+
+def _gnss_moving(t, edges, gnss: GnssFixes | None, max_speed: float) -> np.ndarray:
+    """Per block: True where a GNSS velocity inside it shows motion."""
+    moving = np.zeros(edges.size - 1, dtype=bool)
+    if gnss is None or len(gnss) == 0:
+        return moving
+    has = ~np.isnan(gnss.vel_n).any(axis=1)
+    speed = np.hypot(gnss.vel_n[has, 0], gnss.vel_n[has, 1])
+    tb = t[np.minimum(edges, t.size - 1)]
+    tb[-1] = np.inf
+    blk = np.searchsorted(tb, gnss.t[has], side="right") - 1
+    inside = (blk >= 0) & (blk < moving.size)
+    np.logical_or.at(moving, blk[inside], speed[inside] >= max_speed)
+    return moving
+
+
+def detect_standstills(t, gyro, accel, noise: ImuNoiseSpec, gnss: GnssFixes | None = None,
+                       thresholds: StillThresholds = StillThresholds()) -> tuple[Standstill, ...]:
+    """The standstills of a log (see the module docstring). ``t`` (N,) s, ``gyro`` rad/s and
+    ``accel`` m/s^2 (N, 3) body FRD; ``gnss`` gives the latitude for gravity and the speed."""
+    t = np.asarray(t, float)
+    if t.size < 10:
+        return ()
+    gyro, accel = np.asarray(gyro, float), np.asarray(accel, float)
+    lat, h = (float(gnss.lla[0, 0]), float(gnss.lla[0, 2])) if gnss is not None and len(gnss) \
+        else (0.0, 0.0)
+    edges = _block_edges(t, thresholds.window_s)
+    still = _still_blocks(t, gyro, accel, noise, lat, h, thresholds, edges)
+    still &= ~_gnss_moving(t, edges, gnss, thresholds.max_speed_mps)
+    out = []
+    i = 0
+    while i < still.size:
+        if not still[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < still.size and still[j + 1]:
+            j += 1
+        t0, t1 = float(t[edges[i]]), float(t[edges[j + 1] - 1])
+        if t1 - t0 >= thresholds.min_s - 1e-9:
+            out.append(Standstill(t0, t1))
+        i = j + 1
+    return tuple(out)
