@@ -43,8 +43,13 @@ class EkfConfig:
     #: floors on the per-fix 1-sigma (m, m/s)
     gnss_pos_sigma_floor_m: float = 0.02
     gnss_vel_sigma_floor_mps: float = 0.02
-    #: after this many consecutive gate rejections the eps-mode guard re-opens the gate
-    gate_max_consecutive_rejections: int = 10
+    #: recovery from a gate lock-out (slamnav/ekf/gating.py): after at least this many
+    #: consecutive rejections spanning gnss_reset_timeout_s, or at the first fix after a GNSS
+    #: outage of gnss_outage_s or an IMU gap, the navigation covariance is inflated until the
+    #: fix is consistent and the fix is fused
+    gate_max_consecutive_rejections: int = 6
+    gnss_reset_timeout_s: float = 2.0
+    gnss_outage_s: float = 3.0
     # ---- eps-mode divergence guard
     #: number of GNSS epochs in the NIS window
     eps_window: int = 20
@@ -148,7 +153,8 @@ class EkfConfig:
                   "gyrocompass_max_sigma_deg", "init_pos_sigma_m", "init_vel_sigma_mps",
                   "eps_max_inflation", "consider_window_s", "standstill_gyro_factor",
                   "standstill_accel_factor", "standstill_max_speed_mps", "zupt_interval_s",
-                  "zupt_sigma_mps", "zaru_sigma_floor_dph"):
+                  "zupt_sigma_mps", "zaru_sigma_floor_dph", "gnss_reset_timeout_s",
+                  "gnss_outage_s"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 bad(k, f"must be a finite number > 0, got {v}")

@@ -29,6 +29,7 @@ from ..progress import Progress
 from ..types import GnssFixes
 from . import _propagate, _update
 from .config import EkfConfig
+from .gating import GateBook
 from .standstill_updates import StandstillUpdater
 from .states import StateLayout
 
@@ -139,9 +140,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     out_sig = np.zeros((N, sig_idx.size))
     out_nav[k0] = nav
     out_sig[k0] = np.sqrt(np.diag(P)[sig_idx])
-    counters = dict(gnss_used=0, gnss_rejected=0, gnss_quality_skipped=0, gnss_outside_span=0,
+    counters = dict(gnss_used=0, gnss_quality_skipped=0, gnss_outside_span=0,
                     gnss_velocity_used=0, gnss_position_only=0, eps_mode_engagements=0,
-                    gate_reopened=0, cov_steps=0, heading_resets=0, zupt_used=0,
+                    cov_steps=0, heading_resets=0, zupt_used=0,
                     zupt_rejected=0, zaru_used=0, zaru_rejected=0)
     events: list[tuple[float, str]] = []
     # ---- GNSS schedule
@@ -173,7 +174,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     gate_thr = {d: float(chi2.ppf(gate_p, d)) for d in (3, 6)} if gate_p > 0 else {}
     lever = np.asarray(lever_arm_b, float).copy()
     zbuf = np.full(6, np.nan)
-    consec_rej = 0
+    book = GateBook(cfg, t, dt, gap_dt)
     pending = align.heading_pending
     Phi_seg = np.eye(n)
     pc = np.zeros(6)
@@ -205,12 +206,13 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
             Phis[e] = Phi_seg
             Phi_seg = np.eye(n)
             dx_ep = np.zeros(n)
+            eps_rho = 0.0
             while j_fix < fixes.size and fix_k[j_fix] == b:
                 j = int(fixes[j_fix])
                 j_fix += 1
                 tg = float(gnss.t[j])
                 has_v = bool(use_vel[j])
-                if pending and has_v and math.hypot(*gnss.vel_n[j, :2]) >= cfg.align_min_speed_mps:
+                if pending and has_v and _course_usable(gnss.vel_n[j], gnss.vel_sigma_n[j], cfg):
                     dx_ep += _heading_reset(nav, P, gnss.vel_n[j],
                                             math.radians(cfg.align_course_sigma_deg))
                     pending = False
@@ -223,30 +225,36 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 dof = 6 if has_v else 3
                 thr = gate_thr[dof] if gate_p > 0 else -1.0
                 zbuf[:] = np.nan
-                nis, accept = _update.gnss_update(
-                    nav, par, P, fix_lla[j], fix_vel[j], psig, vsig, has_v, lever, last_wf[0:3],
-                    last_wf[3:6], max(tg - t[b], 0.0), layout.par_index, thr, dx_ep, zbuf,
-                    layout.consider_code)
+                outage = book.offer(tg, int(b))
+                args = (nav, par, P, fix_lla[j], fix_vel[j], psig, vsig, has_v, lever,
+                        last_wf[0:3], last_wf[3:6], max(tg - t[b], 0.0), layout.par_index)
+                nis, accept = _update.gnss_update(*args, book.threshold(thr), dx_ep, zbuf,
+                                                  layout.consider_code)
                 if not accept:
-                    consec_rej += 1
-                    counters["gnss_rejected"] += 1
-                    if consec_rej >= cfg.gate_max_consecutive_rejections and cfg.eps_mode:
-                        rho = min(max(nis / dof, 1.0), cfg.eps_max_inflation)
+                    why = book.rejected(tg, outage)
+                    if why is not None:
+                        # P_minus[e] keeps the prior before the inflation: the inflation says
+                        # the prior was too confident over the whole coast (not that the state
+                        # jumped here), so the RTS pass spreads this fix's correction back
+                        # over the coast through Phi (measured: KITTI outages 4.1 m RMS of the
+                        # maxima, 15.8 m with the inflation stored as a jump)
+                        rho = max(nis / dof, 1.0)
                         inflate(P, rho)
-                        counters["gate_reopened"] += 1
-                        counters["eps_mode_engagements"] += 1
-                        events.append((tg, f"eps-mode engaged: {consec_rej} consecutive gate "
-                                           f"rejections, navigation covariance x{rho:.3g}"))
-                        consec_rej = 0
+                        _, accept = _update.gnss_update(*args, -1.0, dx_ep, zbuf,
+                                                        layout.consider_code)
+                        book.recovered(outage is not None)
+                        events.append((tg, f"GNSS reset: {why}; navigation covariance "
+                                           f"x{rho:.3g}, the fix fused"))
                 else:
-                    consec_rej = 0
+                    book.accepted(nis, dof)
+                if accept:
                     counters["gnss_used"] += 1
                     counters["gnss_velocity_used" if has_v else "gnss_position_only"] += 1
                     par_k.append(b)
                     par_hist.append(par.copy())
-                rho = guard.push(nis, dof) if cfg.eps_mode else None
+                rho = guard.push(nis, dof) if cfg.eps_mode and accept else None
                 if rho is not None:
-                    inflate(P, rho)
+                    eps_rho = max(eps_rho, rho)
                     counters["eps_mode_engagements"] += 1
                     events.append((tg, f"eps-mode engaged: windowed NIS above its "
                                        f"{cfg.eps_probability:g} chi-square bound, navigation "
@@ -264,11 +272,27 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
             out_sig[b] = np.sqrt(np.maximum(np.diag(P)[sig_idx], 0.0))
             P_plus[e] = P
             dxs[e] = dx_ep
+            if eps_rho > 0.0:  # after the posterior is stored: process noise of the next interval
+                inflate(P, eps_rho)
+    counters.update(book.finish())
     if pending:
         events.append((float(t[-1]), "heading never initialised: the GNSS course was never "
                                      "available above ekf.align_min_speed_mps"))
     return ForwardResult(k0, out_nav, out_sig, sig_idx, np.array(par_k), np.array(par_hist),
                          ep_k, P_minus, P_plus, Phis, dxs, counters, ser, events, restart)
+
+
+def _course_usable(vel_n, vel_sigma_n, cfg: EkfConfig) -> bool:
+    """The GNSS course can give the heading: the horizontal speed is above
+    ``align_min_speed_mps``, or above the standstill bound with the course's own 1-sigma
+    ``atan(sigma_v / speed)`` within ``align_course_sigma_deg`` (a walker at 0.3 m/s with an
+    RTK velocity of 5 cm/s: 9.5 deg)."""
+    speed = math.hypot(vel_n[0], vel_n[1])
+    if speed >= cfg.align_min_speed_mps:
+        return True
+    sig = max(float(vel_sigma_n[0]), float(vel_sigma_n[1]), cfg.gnss_vel_sigma_floor_mps)
+    return (speed >= cfg.standstill_max_speed_mps
+            and math.degrees(math.atan2(sig, speed)) <= cfg.align_course_sigma_deg)
 
 
 def _heading_reset(nav, P, vel_n, sigma):
