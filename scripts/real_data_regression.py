@@ -72,6 +72,10 @@ path = "{gps}"
 format = "kitti-gtsam"
 # no geodetic origin in the file: the default (Karlsruhe); sigma as gtsam's example
 use_velocity = false
+
+[vehicle]
+kind = "car"             # the OXTS unit sits in the car's axes: the EKF's non-holonomic constraint
+mounting_rpy_deg = [0.0, 0.0, 0.0]
 """
 
 

@@ -13,13 +13,14 @@ NED m/s, body vectors in FRD. Arrays are made read-only at construction; constru
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
 
-from .errors import DataValidationError
+from .errors import ConfigError, DataValidationError
 
 # ----------------------------------------------------------------- helpers
 
@@ -588,3 +589,47 @@ class FlightLog:
     def without_truth(self) -> "FlightLog":
         """The log as an estimator may see it."""
         return dataclasses.replace(self, truth=None, landmarks_truth=None, imu_errors_truth=None)
+
+
+# ----------------------------------------------------------------------------- vehicle
+
+VEHICLE_KINDS = ("car",)
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """What the manifest's ``[vehicle]`` says about the platform (``FlightMeta.extra`` holds it
+    as strings, :meth:`to_extra` / :meth:`from_extra`): a ``"car"`` gets the EKF's
+    non-holonomic constraint (slamnav/ekf/nhc.py)."""
+
+    kind: str  #: "car"
+    #: the IMU's (roll, pitch, yaw) in the vehicle frame, deg: R_vb = euler_to_dcm(...), as
+    #: R_nb is the body's attitude in NED
+    mounting_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        if self.kind not in VEHICLE_KINDS:
+            raise ConfigError(f"must be one of {', '.join(VEHICLE_KINDS)}, got {self.kind!r}",
+                              key="vehicle.kind")
+        a = self.mounting_rpy_deg
+        if len(a) != 3 or not all(math.isfinite(x) and abs(x) <= 180.0 for x in a):
+            raise ConfigError("must be [roll, pitch, yaw] in degrees, each within +-180",
+                              key="vehicle.mounting_rpy_deg")
+
+    @property
+    def R_vb(self) -> np.ndarray:
+        """Rotation IMU body FRD -> vehicle frame (``v_v = R_vb v_b``)."""
+        from .frames import euler_to_dcm
+        return euler_to_dcm(np.radians(np.asarray(self.mounting_rpy_deg, float)))
+
+    def to_extra(self) -> dict[str, str]:
+        """As ``FlightMeta.extra`` strings (kept by the native log)."""
+        return {"vehicle_kind": self.kind,
+                "vehicle_mounting_rpy_deg": json.dumps(list(self.mounting_rpy_deg))}
+
+    @staticmethod
+    def from_extra(extra) -> "VehicleSpec | None":
+        if "vehicle_kind" not in extra:
+            return None
+        rpy = json.loads(extra.get("vehicle_mounting_rpy_deg", "[0, 0, 0]"))
+        return VehicleSpec(str(extra["vehicle_kind"]), tuple(float(a) for a in rpy))

@@ -50,6 +50,13 @@ class EkfConfig:
     gate_max_consecutive_rejections: int = 6
     gnss_reset_timeout_s: float = 2.0
     gnss_outage_s: float = 3.0
+    # ---- non-holonomic constraint (slamnav/ekf/nhc.py), for a log whose [vehicle] is a car
+    #: apply the constraint when the log's vehicle kind is "car"
+    nhc: bool = True
+    #: 1-sigma of the lateral / vertical vehicle velocity (skid, lever arm to the axle), m/s
+    nhc_sigma_mps: float = 0.1
+    #: interval of the constraint's updates, s
+    nhc_interval_s: float = 0.5
     # ---- eps-mode divergence guard
     #: number of GNSS epochs in the NIS window
     eps_window: int = 20
@@ -154,7 +161,7 @@ class EkfConfig:
                   "eps_max_inflation", "consider_window_s", "standstill_gyro_factor",
                   "standstill_accel_factor", "standstill_max_speed_mps", "zupt_interval_s",
                   "zupt_sigma_mps", "zaru_sigma_floor_dph", "gnss_reset_timeout_s",
-                  "gnss_outage_s"):
+                  "gnss_outage_s", "nhc_sigma_mps", "nhc_interval_s"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 bad(k, f"must be a finite number > 0, got {v}")

@@ -28,6 +28,7 @@ from ..progress import NULL_PROGRESS, Progress
 from ..types import FlightLog, Trajectory
 from .filter import ForwardResult, run_forward
 from .inputs import clean_gnss, clean_imu
+from .nhc import NhcUpdater, VehicleSpec
 from .rts import rts_backward
 from .standstill_updates import StandstillUpdater
 from .states import StateLayout, build_layout
@@ -66,8 +67,11 @@ class EkfEstimator:
         dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
         zs = (StandstillUpdater(t, dth, dvel, dt, stills, align.k0, align.static_span, cfg, layout)
               if cfg.standstill_updates else None)
+        vehicle = VehicleSpec.from_extra(meta.extra)
+        nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
+               if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
         fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
-                          zs)
+                          zs, nhc)
         counters.update(fwd.counters)
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events
         traj_f = _trajectory(t, fwd, layout, cfg, label=f"{self.name}-forward" if self.smooth else self.name)

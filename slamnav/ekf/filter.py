@@ -30,6 +30,7 @@ from ..types import GnssFixes
 from . import _propagate, _update
 from .config import EkfConfig
 from .gating import GateBook
+from .nhc import NhcUpdater
 from .standstill_updates import StandstillUpdater
 from .states import StateLayout
 
@@ -125,7 +126,8 @@ def initial_covariance(align: Alignment, layout: StateLayout):
 
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
                 cfg: EkfConfig, lever_arm_b, progress: Progress,
-                standstill: StandstillUpdater | None = None) -> ForwardResult:
+                standstill: StandstillUpdater | None = None,
+                nhc: NhcUpdater | None = None) -> ForwardResult:
     n = layout.n_total  # estimated states + Schmidt consider states
     N = t.size
     k0 = align.k0
@@ -142,7 +144,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     out_sig[k0] = np.sqrt(np.diag(P)[sig_idx])
     counters = dict(gnss_used=0, gnss_quality_skipped=0, gnss_outside_span=0,
                     gnss_velocity_used=0, gnss_position_only=0, eps_mode_engagements=0,
-                    cov_steps=0, heading_resets=0, zupt_used=0,
+                    cov_steps=0, heading_resets=0, nhc_used=0, nhc_rejected=0, zupt_used=0,
                     zupt_rejected=0, zaru_used=0, zaru_rejected=0)
     events: list[tuple[float, str]] = []
     # ---- GNSS schedule
@@ -164,7 +166,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     k_cov = np.unique(np.clip(np.searchsorted(t, t_cov, side="left"), k0, N - 1))
     zk = standstill.k if standstill is not None else np.zeros(0, dtype=np.int64)
     zset = set(zk.tolist())
-    bounds = np.unique(np.concatenate([fix_k, k_cov, zk, [k0, N - 1]]))
+    hk = nhc.k if nhc is not None else np.zeros(0, dtype=np.int64)
+    hset = set(hk.tolist())
+    bounds = np.unique(np.concatenate([fix_k, k_cov, zk, hk, [k0, N - 1]]))
     bounds = bounds[bounds >= k0]
     dtm = float(np.median(dt[k0 + 1:])) if N - k0 > 2 else 0.01
     n_cov = max(1, int(round(1.0 / (dtm * cfg.cov_rate_hz))))
@@ -266,6 +270,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 ser["eps"].append((tg, 1.0 if guard.engaged or rho is not None else 0.0))
             if b in zset:
                 standstill.update(int(b), nav, par, P, dx_ep, counters)
+            if b in hset:
+                nhc.update(nav, par, P, dx_ep, counters)
+            if b in zset or b in hset:
                 par_k.append(b)
                 par_hist.append(par.copy())
             out_nav[b] = nav

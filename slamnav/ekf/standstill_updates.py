@@ -24,6 +24,25 @@ from .zupt import zaru_zhr, zupt_zhr
 DPH = math.pi / 180.0 / 3600.0
 
 
+def gated_update(z, H, Rd, nav, par, P, dx_ep, counters, name: str, thr: float,
+                 layout: StateLayout) -> float:
+    """One pseudo-measurement ``(z, H, Rdiag)``: chi-square gate (``thr < 0``: off), Schmidt
+    Joseph update, closed-loop feedback, all in place; counts ``{name}_used`` /
+    ``{name}_rejected`` and adds the correction to ``dx_ep``. Returns the NIS."""
+    from .filter import apply_correction
+    n_est = layout.n
+    S = H @ P @ H.T + np.diag(Rd)
+    nis = float(z @ np.linalg.solve(S, z))
+    if thr >= 0 and nis > thr:
+        counters[f"{name}_rejected"] += 1
+        return nis
+    dx, _ = _update.schmidt_update(P, np.ascontiguousarray(H), Rd, z, n_est)
+    apply_correction(nav, par, dx[:n_est], layout.par_index)
+    dx_ep += dx
+    counters[f"{name}_used"] += 1
+    return nis
+
+
 def schedule(t, intervals, k0: int, exclude: tuple[float, float] | None, step_s: float):
     """``(k_update, k_from)``: IMU indices of the update epochs and, for each, the index the
     averaging interval starts after."""
@@ -61,18 +80,7 @@ class StandstillUpdater:
         return self._c[0:3] / T, self._c[3:6] / T, T
 
     def _apply(self, z, H, Rd, nav, par, P, dx_ep, counters, name: str) -> float:
-        from .filter import apply_correction
-        n_est = self.layout.n
-        S = H @ P @ H.T + np.diag(Rd)
-        nis = float(z @ np.linalg.solve(S, z))
-        if self.thr >= 0 and nis > self.thr:
-            counters[f"{name}_rejected"] += 1
-            return nis
-        dx, _ = _update.schmidt_update(P, np.ascontiguousarray(H), Rd, z, n_est)
-        apply_correction(nav, par, dx[:n_est], self.layout.par_index)
-        dx_ep += dx
-        counters[f"{name}_used"] += 1
-        return nis
+        return gated_update(z, H, Rd, nav, par, P, dx_ep, counters, name, self.thr, self.layout)
 
     def update(self, b: int, nav, par, P, dx_ep, counters) -> None:
         """ZUPT then ZARU at IMU index ``b`` (one of ``self.k``), in place."""

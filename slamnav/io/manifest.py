@@ -35,7 +35,7 @@ from ..configtools import from_dict, load_toml
 from ..errors import ConfigError, DataValidationError
 from ..frames import R_body_from_axes
 from ..imu_presets import noise_from_spec
-from ..types import FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples
+from ..types import FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples, VehicleSpec
 from .readers import READERS, ReadOptions
 from .readers.gpstime import describe_span
 from .readers.streams import CLOCK_GPST, GnssStream, ImuStream
@@ -82,10 +82,17 @@ class TruthSection:
 
 
 @dataclass(frozen=True)
+class VehicleSection:
+    kind: str  #: "car": the EKF applies the non-holonomic constraint (slamnav/ekf/nhc.py)
+    mounting_rpy_deg: Vec3 = (0.0, 0.0, 0.0)  #: the IMU's roll, pitch, yaw in the vehicle
+
+
+@dataclass(frozen=True)
 class Manifest:
     imu: ImuSection
     gnss: GnssSection | None = None
     truth: TruthSection | None = None
+    vehicle: VehicleSection | None = None
     name: str = ""
     description: str = ""
 
@@ -102,7 +109,8 @@ def parse_manifest(path: str | Path) -> Manifest:
     path = Path(path)
     data = load_toml(path)
     _required(Manifest, data, "", path)
-    for name, cls in (("imu", ImuSection), ("gnss", GnssSection), ("truth", TruthSection)):
+    for name, cls in (("imu", ImuSection), ("gnss", GnssSection), ("truth", TruthSection),
+                      ("vehicle", VehicleSection)):
         if name in data:
             if not isinstance(data[name], dict):
                 raise ConfigError("must be a table", source=path, key=name)
@@ -137,7 +145,17 @@ def parse_manifest(path: str | Path) -> Manifest:
                                   key="gnss.origin_lla")
         if not 1 <= g.max_q <= 7:
             raise ConfigError("must be 1..7 (RTKLIB Q)", source=path, key="gnss.max_q")
+    if m.vehicle is not None:
+        _vehicle(m.vehicle, path)
     return m
+
+
+def _vehicle(sec: VehicleSection, source) -> dict[str, str]:
+    """The ``[vehicle]`` section as ``FlightMeta.extra`` entries (validated)."""
+    try:
+        return VehicleSpec(sec.kind, tuple(sec.mounting_rpy_deg)).to_extra()
+    except ConfigError as e:
+        raise ConfigError(str(e).split("] ", 1)[-1], source=source, key=e.key) from None
 
 
 def _resolve(base: Path, p: str) -> Path:
@@ -287,7 +305,8 @@ def load_manifest(path: str | Path) -> FlightLog:
         extra={"manifest": str(path.resolve()), "imu_format": isec.format,
                "imu_path": imu.source, "gnss_format": m.gnss.format if m.gnss else "",
                "gnss_path": gs.source if gs else "", "clock": imu.clock,
-               "description": m.description},
+               "description": m.description,
+               **(_vehicle(m.vehicle, path) if m.vehicle is not None else {})},
     )
     return FlightLog(meta=meta, imu=samples, gnss=fixes, truth=truth)
 
