@@ -88,7 +88,11 @@ class EkfEstimator:
                   "n_consider_states": float(layout.n_consider),
                   "state_blocks": "+".join(layout.names()), "alignment": align.method}
         counters["standstills"] = len(stills)
-        diag = RunDiagnostics(counters=counters, values=values, series=_series(fwd), events=events,
+        ser = _series(fwd)
+        if stills:  # a 0/1 step per standstill edge, for plots and the rerun recording
+            edges = np.array([(x, y) for s in stills for x, y in ((s.t_start, 1.0), (s.t_end, 0.0))])
+            ser["standstill"] = TimeSeries(edges[:, 0], edges[:, 1], ("still",), "")
+        diag = RunDiagnostics(counters=counters, values=values, series=ser, events=events,
                               standstills=tuple((s.t_start, s.t_end) for s in stills))
         note = (f"IMU rate ({values['imu_rate_hz']:.1f} Hz) from the alignment epoch t="
                 f"{t[align.k0]:.3f} s; sigmas per covariance step ({cfg.cov_rate_hz:g} Hz)")
