@@ -142,7 +142,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     out_sig = np.zeros((N, sig_idx.size))
     out_nav[k0] = nav
     out_sig[k0] = np.sqrt(np.diag(P)[sig_idx])
-    counters = dict(gnss_used=0, gnss_quality_skipped=0, gnss_outside_span=0,
+    counters = dict(gnss_used=0, gnss_quality_skipped=0, gnss_outside_span=0, gnss_in_imu_gap=0,
                     gnss_velocity_used=0, gnss_position_only=0, eps_mode_engagements=0,
                     cov_steps=0, heading_resets=0, nhc_used=0, nhc_rejected=0, zupt_used=0,
                     zupt_rejected=0, zaru_used=0, zaru_rejected=0)
@@ -215,6 +215,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 j = int(fixes[j_fix])
                 j_fix += 1
                 tg = float(gnss.t[j])
+                if tg - t[b] > gap_dt:  # inside an IMU gap: no state to compare it with
+                    counters["gnss_in_imu_gap"] += 1
+                    continue
                 has_v = bool(use_vel[j])
                 if pending and has_v and _course_usable(gnss.vel_n[j], gnss.vel_sigma_n[j], cfg):
                     dx_ep += _heading_reset(nav, P, gnss.vel_n[j],

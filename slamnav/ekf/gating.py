@@ -16,7 +16,9 @@ things, told apart by what follows:
   counted as ``gnss_rejected_lockout``, the recoveries as ``gnss_resets``.
 
 ``gnss_rejected`` counts every rejection (outliers + lock-out + those still open at the end,
-which are counted as outliers). Rejected fixes never feed the eps-mode NIS window.
+which are counted as outliers). Rejected fixes never feed the eps-mode NIS window. Fixes that
+fall inside an IMU gap have no state to be compared with: the filter skips them
+(``gnss_in_imu_gap``) and the first fix after the gap is the one the rule above applies to.
 """
 
 from __future__ import annotations
@@ -44,12 +46,11 @@ class GateBook:
         outage of x s" / "IMU gap"), or None."""
         why = None
         if self.t_prev is not None:
-            if tg - self.t_prev >= self.cfg.gnss_outage_s:
+            a, b = np.searchsorted(self.gap_idx, [self.k_prev + 1, k + 1])
+            if b > a:
+                why = "first fix after an IMU gap"
+            elif tg - self.t_prev >= self.cfg.gnss_outage_s:
                 why = f"first fix after a GNSS outage of {tg - self.t_prev:.1f} s"
-            else:
-                a, b = np.searchsorted(self.gap_idx, [self.k_prev + 1, k + 1])
-                if b > a:
-                    why = "first fix after an IMU gap"
         self.t_prev, self.k_prev = tg, k
         return why
 

@@ -71,3 +71,27 @@ def test_25_m_spikes_claiming_1_cm_are_rejected_and_counted_as_outliers(burst):
         near |= np.abs(res.trajectory.t - g.t[j]) < 5.0
     tt = res.trajectory.t[near]
     assert _herr(res.trajectory, log.truth, tt).max() <= 2.0 * max(_herr(clean.trajectory, log.truth, tt).max(), 0.05)
+
+
+@pytest.mark.parametrize("gap_s", [2.0, 3.0])
+def test_imu_gap_recovers_like_an_outage(gap_s):
+    """IMU samples missing while the car drives (issue 19: a 2 s gap locked good fixes out
+    for 3.5 s): the fixes inside the gap are skipped, not gated, and the error is at GNSS
+    level within 2 fixes of the gap's end; where the gate refuses the first fix after the gap
+    (the 3 s gap), it is fused after the inflation."""
+    from slamnav.types import ImuSamples
+    log, _, _ = car_log(seed=6)
+    imu = log.imu
+    keep = (imu.t < 80.0) | (imu.t >= 80.0 + gap_s)
+    gap = log.replace(imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep]))
+    res = make_estimator("ekf").run(gap.without_truth(), SlamnavConfig())
+    c = res.diagnostics.counters
+    assert c["imu_gaps"] == 1 and c["gnss_in_imu_gap"] >= 5 * gap_s - 2
+    t_back = log.gnss.t[log.gnss.t >= 80.0 + gap_s][:3]
+    e = _herr(res.trajectory, log.truth, t_back + 1e-3)
+    assert e[1] < 0.1 and e[2] < 0.1
+    assert c["gnss_rejected_lockout"] == 0 and c["gnss_outliers"] == 0
+    resets = [ev for _, ev in res.diagnostics.events if ev.startswith("GNSS reset")]
+    assert all("first fix after an IMU gap" in ev for ev in resets)
+    if gap_s == 3.0:
+        assert c["gnss_resets"] == 1
