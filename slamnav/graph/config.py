@@ -59,6 +59,11 @@ class GraphConfig:
     incremental_factorization: str = "QR"
     #: causal (online) marginal covariances at keyframes no closer than this (s); 0 = every one
     online_covariance_interval_s: float = 1.0
+    #: zero-velocity / zero-motion factors in the detected standstills
+    #: (slamnav/graph/standstill_factors.py) and their 1-sigmas
+    standstill_factors: bool = True
+    zero_velocity_sigma_mps: float = 0.02
+    zero_rotation_sigma_dph: float = 1.0
     #: Levenberg-Marquardt iteration cap (batch)
     lm_max_iterations: int = 50
     #: iSAM2 relinearisation thresholds per variable type (max-abs of the tangent delta):
@@ -134,7 +139,8 @@ class GraphConfig:
                     "isam2_relinearize_threshold", "landmark_min_parallax_deg",
                     "isam2_position_threshold_m", "isam2_velocity_threshold_mps",
                     "isam2_landmark_threshold_m", "isam2_wildfire_threshold",
-                    "isam2_bias_threshold_sigmas"):
+                    "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps",
+                    "zero_rotation_sigma_dph"):
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 bad(key, f"must be a finite number > 0, got {v!r}")

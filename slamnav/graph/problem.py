@@ -29,6 +29,7 @@ from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyf
 from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,
                   preintegrate_const_bias, unmodelled_bias_var)
 from .keyframes import ImuSegments, select_keyframes, split_imu
+from .standstill_factors import standstill_factors
 from .tangent import TangentFrame
 
 log_ = logging.getLogger(__name__)
@@ -347,6 +348,12 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             n_vel += 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+    if cfg.standstill_factors:
+        still_f, _, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,
+                                                 cfg.zero_rotation_sigma_dph)
+        for k, fl in still_f.items():
+            facs[k].extend(fl)
+        counters.update(still_c)
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,

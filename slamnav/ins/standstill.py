@@ -8,8 +8,10 @@ The log is cut into blocks of ``window_s``. A block is *still* when
   hand-held wobble raise both by one to two orders of magnitude;
 - the mean specific force has the magnitude of gravity within ``3 sigma_ba + 0.05`` m/s^2 (a
   steady turn or a steady acceleration has a low spread but not ``|f| = g``);
-- every GNSS fix with a velocity inside the block has a horizontal speed below
-  ``max_speed_mps`` (where the log has no GNSS velocity, the IMU decides alone).
+- every GNSS speed inside the block (the fix's velocity, or the position difference to the
+  next fix within 2.5 s where the fix has none) is below ``max_speed_mps`` plus three sigmas
+  of that speed (where the log gives no speed there, the IMU decides alone; the graph's
+  factors take only standstills a GNSS speed confirms, :func:`gnss_confirmed`).
 
 Runs of consecutive still blocks at least ``min_s`` long are the standstills, returned as
 ``(t_start, t_end)`` intervals on the log's clock.
@@ -70,19 +72,51 @@ def _still_blocks(t, gyro, accel, noise: ImuNoiseSpec, lat: float, h: float,
     return ok
 
 
-def _gnss_moving(t, edges, gnss: GnssFixes | None, max_speed: float) -> np.ndarray:
-    """Per block: True where a GNSS velocity inside it shows motion."""
-    moving = np.zeros(edges.size - 1, dtype=bool)
+def gnss_speeds(gnss: GnssFixes | None, max_pair_s: float = 2.5):
+    """``(t, speed, sigma)`` of every horizontal GNSS speed the log gives: the fixes' velocities
+    and, for fixes without one, the position difference to the next fix within ``max_pair_s``
+    (at the pair's mid-time; sigma from the two position sigmas)."""
     if gnss is None or len(gnss) == 0:
-        return moving
+        return np.zeros(0), np.zeros(0), np.zeros(0)
     has = ~np.isnan(gnss.vel_n).any(axis=1)
-    speed = np.hypot(gnss.vel_n[has, 0], gnss.vel_n[has, 1])
+    t = [gnss.t[has]]
+    v = [np.hypot(gnss.vel_n[has, 0], gnss.vel_n[has, 1])]
+    sg = [np.hypot(gnss.vel_sigma_n[has, 0], gnss.vel_sigma_n[has, 1])]
+    if (~has).sum() > 1:
+        i = np.flatnonzero(~has)
+        a, b = i[:-1], i[1:]
+        dt = gnss.t[b] - gnss.t[a]
+        ok = (dt > 0) & (dt <= max_pair_s)
+        a, b, dt = a[ok], b[ok], dt[ok]
+        d = geo.lla_diff_to_ned(gnss.lla[b], gnss.lla[a])
+        t.append(0.5 * (gnss.t[a] + gnss.t[b]))
+        v.append(np.hypot(d[:, 0], d[:, 1]) / dt)
+        sg.append(np.hypot(np.hypot(gnss.pos_sigma_n[a, 0], gnss.pos_sigma_n[a, 1]),
+                           np.hypot(gnss.pos_sigma_n[b, 0], gnss.pos_sigma_n[b, 1])) / dt)
+    return np.concatenate(t), np.concatenate(v), np.concatenate(sg)
+
+
+def _gnss_moving(t, edges, gnss: GnssFixes | None, max_speed: float) -> np.ndarray:
+    """Per block: True where a GNSS speed inside it shows motion (beyond ``max_speed`` plus
+    three sigmas of the speed)."""
+    moving = np.zeros(edges.size - 1, dtype=bool)
+    ts, speed, sig = gnss_speeds(gnss)
+    if ts.size == 0:
+        return moving
     tb = t[np.minimum(edges, t.size - 1)]
     tb[-1] = np.inf
-    blk = np.searchsorted(tb, gnss.t[has], side="right") - 1
+    blk = np.searchsorted(tb, ts, side="right") - 1
     inside = (blk >= 0) & (blk < moving.size)
-    np.logical_or.at(moving, blk[inside], speed[inside] >= max_speed)
+    np.logical_or.at(moving, blk[inside], speed[inside] >= max_speed + 3.0 * sig[inside])
     return moving
+
+
+def gnss_confirmed(s: Standstill, gnss: GnssFixes | None, max_speed: float) -> bool:
+    """A GNSS speed inside the standstill says the vehicle is slow (the IMU alone cannot tell
+    rest from uniform motion without vibration, e.g. a filtered IMU output)."""
+    ts, speed, sig = gnss_speeds(gnss)
+    m = (ts >= s.t_start) & (ts <= s.t_end)
+    return bool(m.any() and np.all(speed[m] < max_speed + 3.0 * sig[m]))
 
 
 def detect_standstills(t, gyro, accel, noise: ImuNoiseSpec, gnss: GnssFixes | None = None,
