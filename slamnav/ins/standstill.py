@@ -13,6 +13,10 @@ The log is cut into blocks of ``window_s``. A block is *still* when
   of that speed (where the log gives no speed there, the IMU decides alone; the graph's
   factors take only standstills a GNSS speed confirms, :func:`gnss_confirmed`).
 
+A block whose spreads exceed the white-noise bounds but stay within the vibration bounds
+(``vibration_gyro_dps``, ``vibration_accel_mps2``: a car with its engine running, a hovering
+rotorcraft on the ground) is still only where GNSS speeds inside it confirm the rest.
+
 Runs of consecutive still blocks at least ``min_s`` long are the standstills, returned as
 ``(t_start, t_end)`` intervals on the log's clock.
 """
@@ -35,6 +39,10 @@ class StillThresholds:
     gyro_factor: float = 4.0  #: gyro spread bound, in white-noise spreads
     accel_factor: float = 6.0  #: accelerometer spread bound, in white-noise spreads
     max_speed_mps: float = 0.2  #: GNSS horizontal speed bound, m/s
+    #: spread bounds of a standstill on a shaking platform (an idling engine), deg/s and
+    #: m/s^2: used only where GNSS speeds inside the block confirm the rest
+    vibration_gyro_dps: float = 2.0
+    vibration_accel_mps2: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -54,22 +62,27 @@ def _block_edges(t: np.ndarray, window_s: float) -> np.ndarray:
 
 
 def _still_blocks(t, gyro, accel, noise: ImuNoiseSpec, lat: float, h: float,
-                  th: StillThresholds, edges: np.ndarray) -> np.ndarray:
+                  th: StillThresholds, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per block: ``(quiet, shaking)``: quiet within the grade's white-noise bounds; still but
+    shaking (spreads within the vibration bounds) -- both with ``|mean f| = g``."""
     fs = 1.0 / float(np.median(np.diff(t)))
     g_lim = th.gyro_factor * noise.gyro_arw * math.sqrt(fs)
     a_lim = th.accel_factor * noise.accel_vrw * math.sqrt(fs)
     g_mag = float(geo.normal_gravity(lat, h))
     f_tol = 3.0 * noise.accel_bias_total_sigma + 0.05
-    ok = np.zeros(edges.size - 1, dtype=bool)
+    quiet = np.zeros(edges.size - 1, dtype=bool)
+    shaking = np.zeros(edges.size - 1, dtype=bool)
     for i in range(edges.size - 1):
         a, b = int(edges[i]), int(edges[i + 1])
         if b - a < 3:
             continue
         w, f = gyro[a:b], accel[a:b]
-        ok[i] = (float(np.max(np.std(w, axis=0))) < g_lim
-                 and float(np.max(np.std(f, axis=0))) < a_lim
-                 and abs(float(np.linalg.norm(f.mean(axis=0))) - g_mag) < f_tol)
-    return ok
+        if abs(float(np.linalg.norm(f.mean(axis=0))) - g_mag) >= f_tol:
+            continue
+        sw, sf = float(np.max(np.std(w, axis=0))), float(np.max(np.std(f, axis=0)))
+        quiet[i] = sw < g_lim and sf < a_lim
+        shaking[i] = sw < math.radians(th.vibration_gyro_dps) and sf < th.vibration_accel_mps2
+    return quiet, shaking
 
 
 def gnss_speeds(gnss: GnssFixes | None, max_pair_s: float = 2.5):
@@ -96,19 +109,23 @@ def gnss_speeds(gnss: GnssFixes | None, max_pair_s: float = 2.5):
     return np.concatenate(t), np.concatenate(v), np.concatenate(sg)
 
 
-def _gnss_moving(t, edges, gnss: GnssFixes | None, max_speed: float) -> np.ndarray:
-    """Per block: True where a GNSS speed inside it shows motion (beyond ``max_speed`` plus
-    three sigmas of the speed)."""
-    moving = np.zeros(edges.size - 1, dtype=bool)
+def _gnss_blocks(t, edges, gnss: GnssFixes | None, max_speed: float):
+    """Per block: ``(moving, slow)``: a GNSS speed inside it shows motion (beyond ``max_speed``
+    plus three sigmas of the speed); it holds GNSS speeds and all are below ``max_speed``."""
+    nb = edges.size - 1
+    moving, seen = np.zeros(nb, dtype=bool), np.zeros(nb, dtype=bool)
     ts, speed, sig = gnss_speeds(gnss)
     if ts.size == 0:
-        return moving
+        return moving, seen
     tb = t[np.minimum(edges, t.size - 1)]
     tb[-1] = np.inf
     blk = np.searchsorted(tb, ts, side="right") - 1
-    inside = (blk >= 0) & (blk < moving.size)
+    inside = (blk >= 0) & (blk < nb)
     np.logical_or.at(moving, blk[inside], speed[inside] >= max_speed + 3.0 * sig[inside])
-    return moving
+    fast = np.zeros(nb, dtype=bool)  # a confirmation needs every speed below max_speed itself
+    np.logical_or.at(fast, blk[inside], speed[inside] >= max_speed)
+    seen[blk[inside]] = True
+    return moving, seen & ~fast
 
 
 def gnss_confirmed(s: Standstill, gnss: GnssFixes | None, max_speed: float) -> bool:
@@ -130,8 +147,9 @@ def detect_standstills(t, gyro, accel, noise: ImuNoiseSpec, gnss: GnssFixes | No
     lat, h = (float(gnss.lla[0, 0]), float(gnss.lla[0, 2])) if gnss is not None and len(gnss) \
         else (0.0, 0.0)
     edges = _block_edges(t, thresholds.window_s)
-    still = _still_blocks(t, gyro, accel, noise, lat, h, thresholds, edges)
-    still &= ~_gnss_moving(t, edges, gnss, thresholds.max_speed_mps)
+    quiet, shaking = _still_blocks(t, gyro, accel, noise, lat, h, thresholds, edges)
+    moving, slow = _gnss_blocks(t, edges, gnss, thresholds.max_speed_mps)
+    still = (quiet | (shaking & slow)) & ~moving
     out = []
     i = 0
     while i < still.size:

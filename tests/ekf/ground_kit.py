@@ -55,11 +55,13 @@ def truth_state(t, ramps, yaw0_deg=30.0) -> TruthState:
 def car_log(seed=0, *, duration_s=160.0, rate_hz=100.0, gnss_hz=5.0,
             ramps=((60.0, 10.0, 10.0), (100.0, 8.0, -10.0), (125.0, 8.0, 8.0)),
             gyro_bias_dph=(120.0, -150.0, 600.0), accel_bias_mg=(3.0, -2.0, 4.0),
-            spec_gyro_bias_dph=50.0, gnss_sigma_m=0.02, outage=None, accel_fault=None):
+            spec_gyro_bias_dph=50.0, gnss_sigma_m=0.02, outage=None, accel_fault=None,
+            idle_vibration=False):
     """``(log, truth_state, true gyro bias rad/s)``. The noise spec claims ``spec_gyro_bias_dph``
     (a data-sheet figure well below the true bias, as on the real car log of issue 14).
     ``outage``: (t0, t1) without fixes; ``accel_fault``: (t0, t1, m/s^2 on body x) added to
-    the accelerometer (drives the state off during an outage)."""
+    the accelerometer (drives the state off during an outage); ``idle_vibration``: an idling
+    engine shakes the IMU while the car stands (31 Hz / 29 Hz, 0.5 m/s^2, 0.6 deg/s)."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
     st = truth_state(t, ramps)
@@ -68,6 +70,10 @@ def car_log(seed=0, *, duration_s=160.0, rate_hz=100.0, gnss_hz=5.0,
     on = np.minimum(np.hypot(st.v_n[:, 0], st.v_n[:, 1]) / 1.0, 1.0)[:, None]
     f = f + on * 0.1 * np.sin(2 * math.pi * 17.0 * t)[:, None] * np.array([1.0, 0.7, 1.3])
     w = w + on * 0.005 * np.sin(2 * math.pi * 23.0 * t)[:, None] * np.array([1.0, 1.2, 0.8])
+    if idle_vibration:
+        idle = 1.0 - on
+        f = f + idle * 0.5 * np.sin(2 * math.pi * 31.0 * t)[:, None] * np.array([0.8, 1.0, 1.2])
+        w = w + idle * 0.0105 * np.sin(2 * math.pi * 29.0 * t)[:, None] * np.array([1.0, 0.7, 0.9])
     noise = ImuNoiseSpec.from_boundary_units(
         gyro_arw_deg_per_sqrt_h=0.24, accel_vrw_mps_per_sqrt_h=0.059,
         gyro_bias_sigma_deg_per_h=spec_gyro_bias_dph, accel_bias_sigma_mg=10.0,

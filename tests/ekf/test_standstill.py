@@ -14,7 +14,7 @@ from slamnav.ekf.estimator import initial_state, make_estimator
 from slamnav.ekf.states import build_layout
 from slamnav.ekf.zupt import zaru_zhr
 from slamnav.frames import quat_mul, quat_to_dcm, rotvec_to_quat
-from slamnav.ins.standstill import detect_standstills
+from slamnav.ins.standstill import StillThresholds, detect_standstills
 from slamnav.ins.static_bias import horizontal_limit
 
 from ground_kit import DPH, LLA0, car_log
@@ -36,15 +36,29 @@ def test_detects_every_standstill_and_nothing_else(car):
     assert a.t_start == 0.0 and 59.0 <= a.t_end <= 61.0
     assert STOP[0] - 1.0 <= b.t_start <= STOP[0] + 1.0 and STOP[1] - 1.0 <= b.t_end <= STOP[1] + 1.0
     speed = np.hypot(st.v_n[:, 0], st.v_n[:, 1])
-    for s in found:  # the vehicle stands in each (below 0.1 m/s in the crawl at the edges)
+    # the vehicle stands in each: at the edges a crawl below the GNSS bound (0.2 m/s) where the
+    # road vibration of the crawl is within the vibration bounds
+    for s in found:
         m = (log.imu.t >= s.t_start) & (log.imu.t <= s.t_end)
-        assert speed[m].max() < 0.1
+        assert speed[m].max() < StillThresholds().max_speed_mps
 
 
 def test_imu_alone_finds_the_standstills_without_gnss(car):
     log, _, _ = car
     found = detect_standstills(log.imu.t, log.imu.gyro, log.imu.accel, log.meta.imu_noise, None)
     assert [round(s.t_start) for s in found][:1] == [0] and len(found) == 2
+
+
+def test_idling_engine_standstill_needs_the_gnss_speed():
+    """An idling engine shakes the IMU far beyond its white noise: the IMU alone cannot call
+    that rest, the GNSS speed confirms it; the static bias survives the vibration."""
+    log, _, bg = car_log(seed=3, idle_vibration=True)
+    imu = log.imu
+    assert detect_standstills(imu.t, imu.gyro, imu.accel, log.meta.imu_noise, None) == ()
+    found = detect_standstills(imu.t, imu.gyro, imu.accel, log.meta.imu_noise, log.gnss)
+    assert len(found) == 2 and found[0].t_start == 0.0 and found[0].t_end > 59.0
+    al = initial_state(imu.t, imu.gyro, imu.accel, log.gnss, log.meta, SlamnavConfig())
+    assert abs(al.gyro_bias.b_g[2] - bg[2]) < 0.1 * abs(bg[2])
 
 
 def test_alignment_finds_the_600_dph_bias_before_the_vehicle_moves(car):
