@@ -124,6 +124,33 @@ def initial_covariance(align: Alignment, layout: StateLayout):
     return par, P
 
 
+def _sigma_states(layout: StateLayout) -> np.ndarray:
+    """Indices of the states whose 1-sigmas the trajectory carries: navigation and biases."""
+    idx = list(range(9))
+    for b in ("gyro_bias", "accel_bias"):
+        if layout.has(b):
+            idx += list(range(layout.slice(b).start, layout.slice(b).stop))
+    return np.array(idx, dtype=np.int64)
+
+
+def _gnss_schedule(gnss: GnssFixes | None, t, k0: int, cfg: EkfConfig, counters: dict):
+    """``(fixes, fix_k, use_vel, fix_lla, fix_vel)``: the usable fixes (quality, inside the
+    span; the others counted), the IMU sample each is fused at (the one just before it), and
+    writable copies of the fixes' arrays (the compiled update is specialised on writable
+    arrays: read-only rows would compile a second version)."""
+    none = np.zeros(0, dtype=np.int64)
+    if gnss is None or not len(gnss):
+        return none, none, None, None, None
+    ok_q = np.isin(gnss.quality, np.array(cfg.gnss_qualities, dtype=np.int64))
+    inside = (gnss.t >= t[k0]) & (gnss.t <= t[-1])
+    counters["gnss_quality_skipped"] = int(np.sum(inside & ~ok_q))
+    counters["gnss_outside_span"] = int(np.sum(~inside))
+    fixes = np.flatnonzero(ok_q & inside)
+    fix_k = np.searchsorted(t, gnss.t[fixes], side="right") - 1
+    use_vel = gnss.has_vel & bool(cfg.use_gnss_velocity)
+    return fixes, fix_k, use_vel, np.array(gnss.lla, dtype=float), np.array(gnss.vel_n, dtype=float)
+
+
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
                 cfg: EkfConfig, lever_arm_b, progress: Progress,
                 standstill: StandstillUpdater | None = None,
@@ -133,11 +160,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     k0 = align.k0
     nav = np.concatenate([align.lla, align.v_n, dcm_to_quat(align.R_nb)])
     par, P = initial_covariance(align, layout)
-    sig_idx = [i for i in range(9)]
-    for b in ("gyro_bias", "accel_bias"):
-        if layout.has(b):
-            sig_idx += list(range(layout.slice(b).start, layout.slice(b).stop))
-    sig_idx = np.array(sig_idx, dtype=np.int64)
+    sig_idx = _sigma_states(layout)
     out_nav = np.zeros((N, 10))
     out_sig = np.zeros((N, sig_idx.size))
     out_nav[k0] = nav
@@ -147,21 +170,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                     cov_steps=0, heading_resets=0, nhc_used=0, nhc_rejected=0, zupt_used=0,
                     zupt_rejected=0, zaru_used=0, zaru_rejected=0)
     events: list[tuple[float, str]] = []
-    # ---- GNSS schedule
-    fix_k = np.zeros(0, dtype=np.int64)
-    fixes = np.zeros(0, dtype=np.int64)
-    if gnss is not None and len(gnss):
-        ok_q = np.isin(gnss.quality, np.array(cfg.gnss_qualities, dtype=np.int64))
-        inside = (gnss.t >= t[k0]) & (gnss.t <= t[-1])
-        counters["gnss_quality_skipped"] = int(np.sum(inside & ~ok_q))
-        counters["gnss_outside_span"] = int(np.sum(~inside))
-        fixes = np.flatnonzero(ok_q & inside)
-        fix_k = np.searchsorted(t, gnss.t[fixes], side="right") - 1
-        use_vel = gnss.has_vel & bool(cfg.use_gnss_velocity)
-        # writable copies: the compiled update is specialised on writable arrays (read-only
-        # rows would compile a second version)
-        fix_lla = np.array(gnss.lla, dtype=float)
-        fix_vel = np.array(gnss.vel_n, dtype=float)
+    fixes, fix_k, use_vel, fix_lla, fix_vel = _gnss_schedule(gnss, t, k0, cfg, counters)
     t_cov = np.arange(t[k0], t[-1] + 1e-9, cfg.cov_output_interval_s)
     k_cov = np.unique(np.clip(np.searchsorted(t, t_cov, side="left"), k0, N - 1))
     zk = standstill.k if standstill is not None else np.zeros(0, dtype=np.int64)
@@ -195,6 +204,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     par_k = [k0]
     par_hist = [par.copy()]
     ser = {k: [] for k in ("nis", "innov_pos", "innov_vel", "gated", "eps")}
+    fc = _FixContext(nav, par, P, gnss, fix_lla, fix_vel, lever, last_wf, t, layout, cfg,
+                     gate_thr, book, guard, counters, events, ser, par_k, par_hist, zbuf) \
+        if fixes.size else None
     j_fix = 0
     kprev = k0
     with progress.task("ekf forward", total=float(N - k0), unit="sample") as task:
@@ -226,51 +238,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                     restart[e] = True
                     counters["heading_resets"] += 1
                     events.append((tg, "heading initialised from the GNSS course"))
-                psig = np.maximum(gnss.pos_sigma_n[j], cfg.gnss_pos_sigma_floor_m)
-                vsig = (np.maximum(gnss.vel_sigma_n[j], cfg.gnss_vel_sigma_floor_mps) if has_v
-                        else np.ones(3))
-                dof = 6 if has_v else 3
-                thr = gate_thr[dof] if gate_p > 0 else -1.0
-                zbuf[:] = np.nan
-                outage = book.offer(tg, int(b))
-                args = (nav, par, P, fix_lla[j], fix_vel[j], psig, vsig, has_v, lever,
-                        last_wf[0:3], last_wf[3:6], max(tg - t[b], 0.0), layout.par_index)
-                nis, accept = _update.gnss_update(*args, book.threshold(thr), dx_ep, zbuf,
-                                                  layout.consider_code)
-                if not accept:
-                    why = book.rejected(tg, outage)
-                    if why is not None:
-                        # P_minus[e] keeps the prior before the inflation: the inflation says
-                        # the prior was too confident over the whole coast (not that the state
-                        # jumped here), so the RTS pass spreads this fix's correction back
-                        # over the coast through Phi (measured: KITTI outages 4.1 m RMS of the
-                        # maxima, 15.8 m with the inflation stored as a jump)
-                        rho = max(nis / dof, 1.0)
-                        inflate(P, rho)
-                        _, accept = _update.gnss_update(*args, -1.0, dx_ep, zbuf,
-                                                        layout.consider_code)
-                        book.recovered(outage is not None)
-                        events.append((tg, f"GNSS reset: {why}; navigation covariance "
-                                           f"x{rho:.3g}, the fix fused"))
-                else:
-                    book.accepted(nis, dof)
-                if accept:
-                    counters["gnss_used"] += 1
-                    counters["gnss_velocity_used" if has_v else "gnss_position_only"] += 1
-                    par_k.append(b)
-                    par_hist.append(par.copy())
-                rho = guard.push(nis, dof) if cfg.eps_mode and accept else None
-                if rho is not None:
-                    eps_rho = max(eps_rho, rho)
-                    counters["eps_mode_engagements"] += 1
-                    events.append((tg, f"eps-mode engaged: windowed NIS above its "
-                                       f"{cfg.eps_probability:g} chi-square bound, navigation "
-                                       f"covariance x{rho:.3g}"))
-                ser["nis"].append((tg, nis))
-                ser["innov_pos"].append((tg, zbuf[0], zbuf[1], zbuf[2]))
-                ser["innov_vel"].append((tg, zbuf[3], zbuf[4], zbuf[5]))
-                ser["gated"].append((tg, 1.0 if accept else 0.0))
-                ser["eps"].append((tg, 1.0 if guard.engaged or rho is not None else 0.0))
+                eps_rho = max(eps_rho, _fuse_fix(fc, j, tg, int(b), has_v, dx_ep))
             if b in zset:
                 standstill.update(int(b), nav, par, P, dx_ep, counters)
             if b in hset:
@@ -290,6 +258,81 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                                      "available above ekf.align_min_speed_mps"))
     return ForwardResult(k0, out_nav, out_sig, sig_idx, np.array(par_k), np.array(par_hist),
                          ep_k, P_minus, P_plus, Phis, dxs, counters, ser, events, restart)
+
+
+@dataclass(frozen=True, eq=False)
+class _FixContext:
+    """What fusing one GNSS fix reads and changes (the arrays and lists are changed in place)."""
+
+    nav: np.ndarray
+    par: np.ndarray
+    P: np.ndarray
+    gnss: GnssFixes
+    fix_lla: np.ndarray
+    fix_vel: np.ndarray
+    lever: np.ndarray
+    last_wf: np.ndarray
+    t: np.ndarray
+    layout: StateLayout
+    cfg: EkfConfig
+    gate_thr: dict
+    book: GateBook
+    guard: _EpsGuard
+    counters: dict
+    events: list
+    ser: dict
+    par_k: list
+    par_hist: list
+    zbuf: np.ndarray
+
+
+def _fuse_fix(c: _FixContext, j: int, tg: float, b: int, has_v: bool, dx_ep) -> float:
+    """Fix ``j`` at IMU sample ``b``: the gate, the recovery rule (slamnav/ekf/gating.py), the
+    update and feedback, the eps-mode window and the series. Returns the eps-mode inflation to
+    apply after the epoch's posterior is stored (0: none)."""
+    cfg, g, lay = c.cfg, c.gnss, c.layout
+    psig = np.maximum(g.pos_sigma_n[j], cfg.gnss_pos_sigma_floor_m)
+    vsig = np.maximum(g.vel_sigma_n[j], cfg.gnss_vel_sigma_floor_mps) if has_v else np.ones(3)
+    dof = 6 if has_v else 3
+    thr = c.gate_thr[dof] if cfg.gate_probability > 0 else -1.0
+    c.zbuf[:] = np.nan
+    outage = c.book.offer(tg, b)
+    args = (c.nav, c.par, c.P, c.fix_lla[j], c.fix_vel[j], psig, vsig, has_v, c.lever,
+            c.last_wf[0:3], c.last_wf[3:6], max(tg - c.t[b], 0.0), lay.par_index)
+    nis, accept = _update.gnss_update(*args, c.book.threshold(thr), dx_ep, c.zbuf,
+                                      lay.consider_code)
+    if not accept:
+        why = c.book.rejected(tg, outage)
+        if why is not None:
+            # the epoch's stored prior keeps the covariance before the inflation: it says the
+            # prior was too confident over the whole coast (not that the state jumped here), so
+            # the RTS pass spreads this fix's correction back over the coast through Phi
+            # (measured: KITTI outages 4.1 m RMS of the maxima, 15.8 m with it stored as a jump)
+            rho = max(nis / dof, 1.0)
+            inflate(c.P, rho)
+            _, accept = _update.gnss_update(*args, -1.0, dx_ep, c.zbuf, lay.consider_code)
+            c.book.recovered(outage is not None)
+            c.events.append((tg, f"GNSS reset: {why}; navigation covariance x{rho:.3g}, "
+                                 f"the fix fused"))
+    else:
+        c.book.accepted(nis, dof)
+    if accept:
+        c.counters["gnss_used"] += 1
+        c.counters["gnss_velocity_used" if has_v else "gnss_position_only"] += 1
+        c.par_k.append(b)
+        c.par_hist.append(c.par.copy())
+    rho = c.guard.push(nis, dof) if cfg.eps_mode and accept else None
+    if rho is not None:
+        c.counters["eps_mode_engagements"] += 1
+        c.events.append((tg, f"eps-mode engaged: windowed NIS above its "
+                             f"{cfg.eps_probability:g} chi-square bound, navigation "
+                             f"covariance x{rho:.3g}"))
+    c.ser["nis"].append((tg, nis))
+    c.ser["innov_pos"].append((tg, c.zbuf[0], c.zbuf[1], c.zbuf[2]))
+    c.ser["innov_vel"].append((tg, c.zbuf[3], c.zbuf[4], c.zbuf[5]))
+    c.ser["gated"].append((tg, 1.0 if accept else 0.0))
+    c.ser["eps"].append((tg, 1.0 if c.guard.engaged or rho is not None else 0.0))
+    return 0.0 if rho is None else rho
 
 
 def _course_usable(vel_n, vel_sigma_n, cfg: EkfConfig) -> bool:
