@@ -89,7 +89,7 @@ class BatchEstimator:
         events = [(float(t), s) for t, s in prob.events] + [(float(prob.kf_t[-1]), e) for e in rep.events]
         return RunResult(estimator=self.name, trajectory=traj, landmark_map=lmap,
                          diagnostics=RunDiagnostics(counters=counters, values=values, series=series,
-                                                    events=events),
+                                                    events=events, standstills=prob.standstills),
                          output_note=OUTPUT_NOTE)
 
 

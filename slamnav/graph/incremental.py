@@ -305,7 +305,8 @@ class IncrementalEstimator:
         return RunResult(estimator=self.name, trajectory=main, landmark_map=lmap,
                          extra_trajectories=extra,
                          diagnostics=RunDiagnostics(counters=counters, values=values, latencies_s=lat,
-                                                    series=series, events=events),
+                                                    series=series, events=events,
+                                                    standstills=prob.standstills),
                          output_note=note)
 
     @staticmethod

@@ -69,6 +69,8 @@ class GraphProblem:
     #: per keyframe: initial values of variables other than x, v, b first used by its factors
     #: (the slow bias c and the scale/misalignment vector k when they are estimated)
     extra_values: list = field(default_factory=list)
+    #: (t_start, t_end) of the standstills given zero-velocity / zero-motion factors
+    standstills: tuple = ()
 
     @property
     def n(self) -> int:
@@ -348,9 +350,10 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             n_vel += 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+    stills = ()
     if cfg.standstill_factors:
-        still_f, _, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,
-                                                 cfg.zero_rotation_sigma_dph)
+        still_f, stills, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,
+                                                      cfg.zero_rotation_sigma_dph)
         for k, fl in still_f.items():
             facs[k].extend(fl)
         counters.update(still_c)
@@ -358,4 +361,5 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
                         gnss_records=records, counters=counters, events=events,
-                        extra_values=extra_values)
+                        extra_values=extra_values,
+                        standstills=tuple((s.t_start, s.t_end) for s in stills))

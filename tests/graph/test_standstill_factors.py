@@ -38,6 +38,8 @@ def test_factors_in_both_standstills(runs):
     assert c["zero_velocity_factors"] >= 2 * 77
     assert c["zero_motion_factors"] == c["zero_velocity_factors"] - c["standstills_confirmed"]
     assert "zero_velocity_factors" not in out[False].diagnostics.counters
+    st = out[True].diagnostics.standstills  # run.json "standstills"
+    assert len(st) == 2 and st[0][0] == 0.0 and 59.0 < st[0][1] < 62.0
 
 
 def test_standstill_factors_give_the_gyro_bias_and_help_the_outage(runs):
