@@ -200,7 +200,8 @@ def _series(fwd: ForwardResult) -> dict:
             "innov_pos": ("gnss_innovation_pos", ("n", "e", "d"), "m"),
             "innov_vel": ("gnss_innovation_vel", ("n", "e", "d"), "m/s"),
             "gated": ("gnss_gated", ("accepted",), ""),
-            "eps": ("eps_mode", ("engaged",), "")}
+            "eps": ("eps_mode", ("engaged",), ""),
+            "rejection": ("gnss_rejection", ("kind",), "")}  # 1 outlier, 2 lock-out
     for key, (name, cols, unit) in spec.items():
         rows = fwd.series[key]
         if not rows:

@@ -253,6 +253,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
             if eps_rho > 0.0:  # after the posterior is stored: process noise of the next interval
                 inflate(P, eps_rho)
     counters.update(book.finish())
+    ser["rejection"] = book.verdicts
     if pending:
         events.append((float(t[-1]), "heading never initialised: the GNSS course was never "
                                      "available above ekf.align_min_speed_mps"))

@@ -15,6 +15,8 @@ things, told apart by what follows:
   instrument errors learn from the drift of the coast too. The fixes refused before it are
   counted as ``gnss_rejected_lockout``, the recoveries as ``gnss_resets``.
 
+``verdicts`` gives every rejected fix its time and kind (1 outlier, 2 lock-out): the series
+``gnss_rejection`` of the run (plots, the rerun recording).
 ``gnss_rejected`` counts every rejection (outliers + lock-out + those still open at the end,
 which are counted as outliers). Rejected fixes never feed the eps-mode NIS window. Fixes that
 fall inside an IMU gap have no state to be compared with: the filter skips them
@@ -38,6 +40,8 @@ class GateBook:
         self.first_rej: float | None = None  # time of the first of the running rejections
         self.n_rej = 0  # running consecutive rejections
         self.ratio = 1.0  # running mean of NIS / dof of the fused fixes
+        self._open: list[float] = []  # times of the running rejections
+        self.verdicts: list[tuple[float, float]] = []  # (t, 1 outlier | 2 lock-out) per rejection
         self.counters = dict(gnss_rejected=0, gnss_outliers=0, gnss_rejected_lockout=0,
                              gnss_resets=0, gnss_resets_after_outage=0)
 
@@ -57,6 +61,7 @@ class GateBook:
     def rejected(self, tg: float, outage: str | None) -> str | None:
         """Count a rejection; return the reason to recover now, or None (wait: an outlier?)."""
         self.counters["gnss_rejected"] += 1
+        self._open.append(tg)
         if self.n_rej == 0:
             self.first_rej = tg
         self.n_rej += 1
@@ -73,10 +78,14 @@ class GateBook:
         self.counters["gnss_rejected_lockout"] += self.n_rej - 1
         self.counters["gnss_resets"] += 1
         self.counters["gnss_resets_after_outage"] += int(after_outage)
+        self.verdicts += [(x, 2.0) for x in self._open[:-1]]
+        self._open = []
         self.n_rej = 0
 
     def accepted(self, nis: float | None = None, dof: int = 1) -> None:
         self.counters["gnss_outliers"] += self.n_rej
+        self.verdicts += [(x, 1.0) for x in self._open]
+        self._open = []
         self.n_rej = 0
         if nis is not None:
             a = 1.0 / self.cfg.eps_window

@@ -65,6 +65,9 @@ def test_25_m_spikes_claiming_1_cm_are_rejected_and_counted_as_outliers(burst):
     assert c["gnss_outliers"] - c0["gnss_outliers"] == idx.size
     assert c["gnss_resets"] == c0["gnss_resets"] and c["gnss_rejected_lockout"] == c0["gnss_rejected_lockout"]
     assert c["eps_mode_engagements"] <= c0["eps_mode_engagements"] + 1
+    rj = res.diagnostics.series["gnss_rejection"]  # every spike in the series, as an outlier
+    spiked = np.isin(np.round(rj.t, 6), np.round(g.t[idx], 6))
+    assert spiked.sum() == idx.size and np.all(rj.values[spiked] == 1.0)
     # the output does not follow the spikes: max error within 5 s of them at most 2x clean
     near = np.zeros(res.trajectory.t.size, dtype=bool)
     for j in idx:
