@@ -28,6 +28,9 @@ from ..progress import Progress
 from ..types import GnssFixes
 from . import _propagate, _update
 from .config import EkfConfig
+from .gating import GateBook
+from .nhc import NhcUpdater
+from .standstill_updates import StandstillUpdater
 from .states import StateLayout
 
 log = logging.getLogger(__name__)
@@ -49,6 +52,8 @@ class ForwardResult:
     counters: dict = field(default_factory=dict)
     series: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
+    #: (E,) epochs where part of the state was re-initialised (the RTS pass does not cross them)
+    restart: np.ndarray | None = None
 
 
 def apply_correction(nav: np.ndarray, par: np.ndarray, dx: np.ndarray, par_index: np.ndarray):
@@ -103,46 +108,75 @@ def inflate(P: np.ndarray, rho: float) -> None:
     P[:, :9] *= r
 
 
+def initial_covariance(align: Alignment, layout: StateLayout):
+    """``(par (18,), P (n, n))`` at the start: the alignment's navigation sigmas, the layout's
+    instrument priors, and the static gyro bias (estimate and covariance) where the alignment
+    has one."""
+    par = np.zeros(18)
+    P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2,
+                                layout.consider_sigma0 ** 2]))
+    if align.gyro_bias is not None:
+        par[0:3] = align.gyro_bias.b_g
+        if layout.has("gyro_bias"):
+            sl = layout.slice("gyro_bias")
+            P[sl, sl] = align.gyro_bias.cov
+    return par, P
+
+
+def _sigma_states(layout: StateLayout) -> np.ndarray:
+    """Indices of the states whose 1-sigmas the trajectory carries: navigation and biases."""
+    idx = list(range(9))
+    for b in ("gyro_bias", "accel_bias"):
+        if layout.has(b):
+            idx += list(range(layout.slice(b).start, layout.slice(b).stop))
+    return np.array(idx, dtype=np.int64)
+
+
+def _gnss_schedule(gnss: GnssFixes | None, t, k0: int, cfg: EkfConfig, counters: dict):
+    """``(fixes, fix_k, use_vel, fix_lla, fix_vel)``: the usable fixes (quality, inside the
+    span; the others counted), the IMU sample each is fused at (the one just before it), and
+    writable copies of the fixes' arrays (the compiled update is specialised on writable
+    arrays: read-only rows would compile a second version)."""
+    none = np.zeros(0, dtype=np.int64)
+    if gnss is None or not len(gnss):
+        return none, none, None, None, None
+    ok_q = np.isin(gnss.quality, np.array(cfg.gnss_qualities, dtype=np.int64))
+    inside = (gnss.t >= t[k0]) & (gnss.t <= t[-1])
+    counters["gnss_quality_skipped"] = int(np.sum(inside & ~ok_q))
+    counters["gnss_outside_span"] = int(np.sum(~inside))
+    fixes = np.flatnonzero(ok_q & inside)
+    fix_k = np.searchsorted(t, gnss.t[fixes], side="right") - 1
+    use_vel = gnss.has_vel & bool(cfg.use_gnss_velocity)
+    return fixes, fix_k, use_vel, np.array(gnss.lla, dtype=float), np.array(gnss.vel_n, dtype=float)
+
+
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
-                cfg: EkfConfig, lever_arm_b, progress: Progress) -> ForwardResult:
+                cfg: EkfConfig, lever_arm_b, progress: Progress,
+                standstill: StandstillUpdater | None = None,
+                nhc: NhcUpdater | None = None) -> ForwardResult:
     n = layout.n_total  # estimated states + Schmidt consider states
     N = t.size
     k0 = align.k0
     nav = np.concatenate([align.lla, align.v_n, dcm_to_quat(align.R_nb)])
-    par = np.zeros(18)
-    P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2,
-                                layout.consider_sigma0 ** 2]))
-    sig_idx = [i for i in range(9)]
-    for b in ("gyro_bias", "accel_bias"):
-        if layout.has(b):
-            sig_idx += list(range(layout.slice(b).start, layout.slice(b).stop))
-    sig_idx = np.array(sig_idx, dtype=np.int64)
+    par, P = initial_covariance(align, layout)
+    sig_idx = _sigma_states(layout)
     out_nav = np.zeros((N, 10))
     out_sig = np.zeros((N, sig_idx.size))
     out_nav[k0] = nav
     out_sig[k0] = np.sqrt(np.diag(P)[sig_idx])
-    counters = dict(gnss_used=0, gnss_rejected=0, gnss_quality_skipped=0, gnss_outside_span=0,
+    counters = dict(gnss_used=0, gnss_quality_skipped=0, gnss_outside_span=0, gnss_in_imu_gap=0,
                     gnss_velocity_used=0, gnss_position_only=0, eps_mode_engagements=0,
-                    gate_reopened=0, cov_steps=0, heading_resets=0)
+                    cov_steps=0, heading_resets=0, nhc_used=0, nhc_rejected=0, zupt_used=0,
+                    zupt_rejected=0, zaru_used=0, zaru_rejected=0)
     events: list[tuple[float, str]] = []
-    # ---- GNSS schedule
-    fix_k = np.zeros(0, dtype=np.int64)
-    fixes = np.zeros(0, dtype=np.int64)
-    if gnss is not None and len(gnss):
-        ok_q = np.isin(gnss.quality, np.array(cfg.gnss_qualities, dtype=np.int64))
-        inside = (gnss.t >= t[k0]) & (gnss.t <= t[-1])
-        counters["gnss_quality_skipped"] = int(np.sum(inside & ~ok_q))
-        counters["gnss_outside_span"] = int(np.sum(~inside))
-        fixes = np.flatnonzero(ok_q & inside)
-        fix_k = np.searchsorted(t, gnss.t[fixes], side="right") - 1
-        use_vel = gnss.has_vel & bool(cfg.use_gnss_velocity)
-        # writable copies: the compiled update is specialised on writable arrays (read-only
-        # rows would compile a second version)
-        fix_lla = np.array(gnss.lla, dtype=float)
-        fix_vel = np.array(gnss.vel_n, dtype=float)
+    fixes, fix_k, use_vel, fix_lla, fix_vel = _gnss_schedule(gnss, t, k0, cfg, counters)
     t_cov = np.arange(t[k0], t[-1] + 1e-9, cfg.cov_output_interval_s)
     k_cov = np.unique(np.clip(np.searchsorted(t, t_cov, side="left"), k0, N - 1))
-    bounds = np.unique(np.concatenate([fix_k, k_cov, [k0, N - 1]]))
+    zk = standstill.k if standstill is not None else np.zeros(0, dtype=np.int64)
+    zset = set(zk.tolist())
+    hk = nhc.k if nhc is not None else np.zeros(0, dtype=np.int64)
+    hset = set(hk.tolist())
+    bounds = np.unique(np.concatenate([fix_k, k_cov, zk, hk, [k0, N - 1]]))
     bounds = bounds[bounds >= k0]
     dtm = float(np.median(dt[k0 + 1:])) if N - k0 > 2 else 0.01
     n_cov = max(1, int(round(1.0 / (dtm * cfg.cov_rate_hz))))
@@ -152,7 +186,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     gate_thr = {d: chi2_ppf(gate_p, d) for d in (3, 6)} if gate_p > 0 else {}
     lever = np.asarray(lever_arm_b, float).copy()
     zbuf = np.full(6, np.nan)
-    consec_rej = 0
+    book = GateBook(cfg, t, dt, gap_dt)
     pending = align.heading_pending
     Phi_seg = np.eye(n)
     pc = np.zeros(6)
@@ -165,9 +199,13 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     P_plus = np.empty((E, n, n))
     Phis = np.empty((E, n, n))
     dxs = np.zeros((E, n))
+    restart = np.zeros(E, dtype=bool)
     par_k = [k0]
     par_hist = [par.copy()]
     ser = {k: [] for k in ("nis", "innov_pos", "innov_vel", "gated", "eps")}
+    fc = _FixContext(nav, par, P, gnss, fix_lla, fix_vel, lever, last_wf, t, layout, cfg,
+                     gate_thr, book, guard, counters, events, ser, par_k, par_hist, zbuf) \
+        if fixes.size else None
     j_fix = 0
     kprev = k0
     with progress.task("ekf forward", total=float(N - k0), unit="sample") as task:
@@ -183,75 +221,148 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
             Phis[e] = Phi_seg
             Phi_seg = np.eye(n)
             dx_ep = np.zeros(n)
+            eps_rho = 0.0
             while j_fix < fixes.size and fix_k[j_fix] == b:
                 j = int(fixes[j_fix])
                 j_fix += 1
                 tg = float(gnss.t[j])
+                if tg - t[b] > gap_dt:  # inside an IMU gap: no state to compare it with
+                    counters["gnss_in_imu_gap"] += 1
+                    continue
                 has_v = bool(use_vel[j])
-                if pending and has_v and math.hypot(*gnss.vel_n[j, :2]) >= cfg.align_min_speed_mps:
-                    _heading_reset(nav, P, gnss.vel_n[j], math.radians(cfg.align_course_sigma_deg))
+                if pending and has_v and _course_usable(gnss.vel_n[j], gnss.vel_sigma_n[j], cfg):
+                    dx_ep += _heading_reset(nav, P, gnss.vel_n[j],
+                                            math.radians(cfg.align_course_sigma_deg))
                     pending = False
+                    restart[e] = True
                     counters["heading_resets"] += 1
                     events.append((tg, "heading initialised from the GNSS course"))
-                psig = np.maximum(gnss.pos_sigma_n[j], cfg.gnss_pos_sigma_floor_m)
-                vsig = (np.maximum(gnss.vel_sigma_n[j], cfg.gnss_vel_sigma_floor_mps) if has_v
-                        else np.ones(3))
-                dof = 6 if has_v else 3
-                thr = gate_thr[dof] if gate_p > 0 else -1.0
-                zbuf[:] = np.nan
-                nis, accept = _update.gnss_update(
-                    nav, par, P, fix_lla[j], fix_vel[j], psig, vsig, has_v, lever, last_wf[0:3],
-                    last_wf[3:6], max(tg - t[b], 0.0), layout.par_index, thr, dx_ep, zbuf,
-                    layout.consider_code)
-                if not accept:
-                    consec_rej += 1
-                    counters["gnss_rejected"] += 1
-                    if consec_rej >= cfg.gate_max_consecutive_rejections and cfg.eps_mode:
-                        rho = min(max(nis / dof, 1.0), cfg.eps_max_inflation)
-                        inflate(P, rho)
-                        counters["gate_reopened"] += 1
-                        counters["eps_mode_engagements"] += 1
-                        events.append((tg, f"eps-mode engaged: {consec_rej} consecutive gate "
-                                           f"rejections, navigation covariance x{rho:.3g}"))
-                        consec_rej = 0
-                else:
-                    consec_rej = 0
-                    counters["gnss_used"] += 1
-                    counters["gnss_velocity_used" if has_v else "gnss_position_only"] += 1
-                    par_k.append(b)
-                    par_hist.append(par.copy())
-                rho = guard.push(nis, dof) if cfg.eps_mode else None
-                if rho is not None:
-                    inflate(P, rho)
-                    counters["eps_mode_engagements"] += 1
-                    events.append((tg, f"eps-mode engaged: windowed NIS above its "
-                                       f"{cfg.eps_probability:g} chi-square bound, navigation "
-                                       f"covariance x{rho:.3g}"))
-                ser["nis"].append((tg, nis))
-                ser["innov_pos"].append((tg, zbuf[0], zbuf[1], zbuf[2]))
-                ser["innov_vel"].append((tg, zbuf[3], zbuf[4], zbuf[5]))
-                ser["gated"].append((tg, 1.0 if accept else 0.0))
-                ser["eps"].append((tg, 1.0 if guard.engaged or rho is not None else 0.0))
+                eps_rho = max(eps_rho, _fuse_fix(fc, j, tg, int(b), has_v, dx_ep))
+            if b in zset:
+                standstill.update(int(b), nav, par, P, dx_ep, counters)
+            if b in hset:
+                nhc.update(nav, par, P, dx_ep, counters)
+            if b in zset or b in hset:
+                par_k.append(b)
+                par_hist.append(par.copy())
             out_nav[b] = nav
             out_sig[b] = np.sqrt(np.maximum(np.diag(P)[sig_idx], 0.0))
             P_plus[e] = P
             dxs[e] = dx_ep
+            if eps_rho > 0.0:  # after the posterior is stored: process noise of the next interval
+                inflate(P, eps_rho)
+    counters.update(book.finish())
+    ser["rejection"] = book.verdicts
     if pending:
         events.append((float(t[-1]), "heading never initialised: the GNSS course was never "
                                      "available above ekf.align_min_speed_mps"))
     return ForwardResult(k0, out_nav, out_sig, sig_idx, np.array(par_k), np.array(par_hist),
-                         ep_k, P_minus, P_plus, Phis, dxs, counters, ser, events)
+                         ep_k, P_minus, P_plus, Phis, dxs, counters, ser, events, restart)
+
+
+@dataclass(frozen=True, eq=False)
+class _FixContext:
+    """What fusing one GNSS fix reads and changes (the arrays and lists are changed in place)."""
+
+    nav: np.ndarray
+    par: np.ndarray
+    P: np.ndarray
+    gnss: GnssFixes
+    fix_lla: np.ndarray
+    fix_vel: np.ndarray
+    lever: np.ndarray
+    last_wf: np.ndarray
+    t: np.ndarray
+    layout: StateLayout
+    cfg: EkfConfig
+    gate_thr: dict
+    book: GateBook
+    guard: _EpsGuard
+    counters: dict
+    events: list
+    ser: dict
+    par_k: list
+    par_hist: list
+    zbuf: np.ndarray
+
+
+def _fuse_fix(c: _FixContext, j: int, tg: float, b: int, has_v: bool, dx_ep) -> float:
+    """Fix ``j`` at IMU sample ``b``: the gate, the recovery rule (slamnav/ekf/gating.py), the
+    update and feedback, the eps-mode window and the series. Returns the eps-mode inflation to
+    apply after the epoch's posterior is stored (0: none)."""
+    cfg, g, lay = c.cfg, c.gnss, c.layout
+    psig = np.maximum(g.pos_sigma_n[j], cfg.gnss_pos_sigma_floor_m)
+    vsig = np.maximum(g.vel_sigma_n[j], cfg.gnss_vel_sigma_floor_mps) if has_v else np.ones(3)
+    dof = 6 if has_v else 3
+    thr = c.gate_thr[dof] if cfg.gate_probability > 0 else -1.0
+    c.zbuf[:] = np.nan
+    outage = c.book.offer(tg, b)
+    args = (c.nav, c.par, c.P, c.fix_lla[j], c.fix_vel[j], psig, vsig, has_v, c.lever,
+            c.last_wf[0:3], c.last_wf[3:6], max(tg - c.t[b], 0.0), lay.par_index)
+    nis, accept = _update.gnss_update(*args, c.book.threshold(thr), dx_ep, c.zbuf,
+                                      lay.consider_code)
+    if not accept:
+        why = c.book.rejected(tg, outage)
+        if why is not None:
+            # the epoch's stored prior keeps the covariance before the inflation: it says the
+            # prior was too confident over the whole coast (not that the state jumped here), so
+            # the RTS pass spreads this fix's correction back over the coast through Phi
+            # (measured: KITTI outages 4.1 m RMS of the maxima, 15.8 m with it stored as a jump)
+            rho = max(nis / dof, 1.0)
+            inflate(c.P, rho)
+            _, accept = _update.gnss_update(*args, -1.0, dx_ep, c.zbuf, lay.consider_code)
+            c.book.recovered(outage is not None)
+            c.events.append((tg, f"GNSS reset: {why}; navigation covariance x{rho:.3g}, "
+                                 f"the fix fused"))
+    else:
+        c.book.accepted(nis, dof)
+    if accept:
+        c.counters["gnss_used"] += 1
+        c.counters["gnss_velocity_used" if has_v else "gnss_position_only"] += 1
+        c.par_k.append(b)
+        c.par_hist.append(c.par.copy())
+    rho = c.guard.push(nis, dof) if cfg.eps_mode and accept else None
+    if rho is not None:
+        c.counters["eps_mode_engagements"] += 1
+        c.events.append((tg, f"eps-mode engaged: windowed NIS above its "
+                             f"{cfg.eps_probability:g} chi-square bound, navigation "
+                             f"covariance x{rho:.3g}"))
+    c.ser["nis"].append((tg, nis))
+    c.ser["innov_pos"].append((tg, c.zbuf[0], c.zbuf[1], c.zbuf[2]))
+    c.ser["innov_vel"].append((tg, c.zbuf[3], c.zbuf[4], c.zbuf[5]))
+    c.ser["gated"].append((tg, 1.0 if accept else 0.0))
+    c.ser["eps"].append((tg, 1.0 if c.guard.engaged or rho is not None else 0.0))
+    return 0.0 if rho is None else rho
+
+
+def _course_usable(vel_n, vel_sigma_n, cfg: EkfConfig) -> bool:
+    """The GNSS course can give the heading: the horizontal speed is above
+    ``align_min_speed_mps``, or above the standstill bound with the course's own 1-sigma
+    ``atan(sigma_v / speed)`` within ``align_course_sigma_deg`` (a walker at 0.3 m/s with an
+    RTK velocity of 5 cm/s: 9.5 deg)."""
+    speed = math.hypot(vel_n[0], vel_n[1])
+    if speed >= cfg.align_min_speed_mps:
+        return True
+    sig = max(float(vel_sigma_n[0]), float(vel_sigma_n[1]), cfg.gnss_vel_sigma_floor_mps)
+    return (speed >= cfg.standstill_max_speed_mps
+            and math.degrees(math.atan2(sig, speed)) <= cfg.align_course_sigma_deg)
 
 
 def _heading_reset(nav, P, vel_n, sigma):
     """Rotate the attitude about the NED down axis so that the heading equals the GNSS course;
-    the yaw error's covariance restarts at ``sigma`` and decorrelates from the rest."""
+    the yaw error's covariance restarts at ``sigma`` and decorrelates from the rest. Returns the
+    jump as a correction ``dx`` (n,) in the convention of :func:`apply_correction`
+    (``X_after = X_before - dx``), which the RTS pass needs to relate the errors across it."""
     R = quat_to_dcm(nav[6:10])
     yaw = math.atan2(R[1, 0], R[0, 0])
-    d = math.atan2(vel_n[1], vel_n[0]) - yaw
+    d = math.remainder(math.atan2(vel_n[1], vel_n[0]) - yaw, 2.0 * math.pi)
     q = quat_mul(rotvec_to_quat(np.array([0.0, 0.0, d])), nav[6:10])
+    dx = np.zeros(P.shape[0])
+    dx[3:6] = nav[3:6] - vel_n
+    dx[8] = -d
     nav[6:10] = q / np.linalg.norm(q)
     nav[3:6] = vel_n
     P[8, :] = 0.0
     P[:, 8] = 0.0
     P[8, 8] = sigma ** 2
+    return dx
