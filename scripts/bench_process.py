@@ -8,7 +8,7 @@ manifest. Each estimator runs as a whole process ``python -m slamnav -q run flig
 of each child) and the phases run.json records (``timings_s``). Targets: ekf <= 2.0 s, batch <= 3.0 s,
 peak RSS <= 200 MB.
 
-``--baseline DIR`` also times the slamnav of another checkout (e.g. ``/work/main``) on the same
+``--baseline DIR`` also times the slamnav of another checkout (e.g. a clone of main) on the same
 files in the same run (its ``slamnav`` comes first on PYTHONPATH), the runs of the two
 interleaved so that a shared machine's load hits both alike. ``--cold`` first times one ekf
 run with an empty numba cache (the first run after an install).
