@@ -168,6 +168,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         "counters": dict(d.counters),
         "values": dict(d.values),
         "events": [[t, s] for t, s in d.events[:1000]],
+        "warnings": list(d.warnings),
         "extra_trajectories": sorted(result.extra_trajectories),
         "config": to_dict(config),
         "host": {"python": platform.python_version(), "machine": platform.machine()},

@@ -23,6 +23,7 @@ from ..estimator import RunDiagnostics, RunResult, TimeSeries
 from ..frames import euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
 from ..ins.alignment import Alignment, coarse_alignment
 from ..ins.mechanization import increments_from_rates
+from ..ins.saturation import ImuRange, detect_saturation, per_sample_sigmas, warning_text
 from ..progress import NULL_PROGRESS, Progress
 from ..types import FlightLog, Trajectory
 from .filter import ForwardResult, run_forward
@@ -59,8 +60,14 @@ class EkfEstimator:
         layout = build_layout(cfg, meta.imu_noise)
         align = initial_state(t, gyro, accel, gnss, meta, config)
         dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
-        fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress)
+        sat = detect_saturation(gyro, accel, ImuRange.from_extra(meta.extra))
+        warnings = [warning_text(sat, t)] if sat.count else []
+        for w in warnings:
+            log.warning("%s", w)
+        fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
+                          per_sample_sigmas(sat, dt) if sat.count else None)
         counters.update(fwd.counters)
+        counters["imu_saturated_samples"] = sat.count
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events
         traj_f = _trajectory(t, fwd, layout, cfg, label=f"{self.name}-forward" if self.smooth else self.name)
         extra = {}
@@ -75,7 +82,8 @@ class EkfEstimator:
                   "n_states": float(layout.n), "n_noise_inputs": float(layout.n_noise),
                   "n_consider_states": float(layout.n_consider),
                   "state_blocks": "+".join(layout.names()), "alignment": align.method}
-        diag = RunDiagnostics(counters=counters, values=values, series=_series(fwd), events=events)
+        diag = RunDiagnostics(counters=counters, values=values, series=_series(fwd), events=events,
+                              warnings=warnings)
         note = (f"IMU rate ({values['imu_rate_hz']:.1f} Hz) from the alignment epoch t="
                 f"{t[align.k0]:.3f} s; sigmas per covariance step ({cfg.cov_rate_hz:g} Hz)")
         return RunResult(self.name, traj, None, extra, diag, note)

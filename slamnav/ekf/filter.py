@@ -104,8 +104,26 @@ def inflate(P: np.ndarray, rho: float) -> None:
     P[:, :9] *= r
 
 
+def saturation_noise(P: np.ndarray, t: np.ndarray, sig_v: np.ndarray, sig_th: np.ndarray,
+                     k0: int, k1: int) -> None:
+    """Add, in place, the error of the saturated samples ``k0 .. k1-1`` (per-sample 1-sigmas of
+    :func:`slamnav.ins.saturation.per_sample_sigmas`, fully correlated over the block): velocity
+    and attitude, and the position error the velocity error integrates to by sample ``k1-1``."""
+    sv, sth = sig_v[k0:k1], sig_th[k0:k1]
+    if not (sv.any() or sth.any()):
+        return
+    a_v = float(sv.sum())
+    a_p = float(np.sum(sv * (t[k1 - 1] - t[k0:k1])))
+    eye = np.eye(3)
+    P[0:3, 0:3] += a_p * a_p * eye
+    P[3:6, 3:6] += a_v * a_v * eye
+    P[0:3, 3:6] += a_p * a_v * eye
+    P[3:6, 0:3] += a_p * a_v * eye
+    P[6:9, 6:9] += float(sth.sum()) ** 2 * eye
+
+
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
-                cfg: EkfConfig, lever_arm_b, progress: Progress) -> ForwardResult:
+                cfg: EkfConfig, lever_arm_b, progress: Progress, saturation=None) -> ForwardResult:
     n = layout.n_total  # estimated states + Schmidt consider states
     N = t.size
     k0 = align.k0
@@ -178,6 +196,8 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                     nav, par, P, Phi_seg, pc, dth, dvel, dt, kprev + 1, b + 1, n_cov, gap_dt,
                     layout.par_index, layout.decay, layout.qc, sig_idx, out_nav, out_sig, last_wf,
                     cons, cn.c_w, cn.c_gf, cn.c_ae, cn.c_af, cn.tau, layout.consider_code)
+                if saturation is not None:  # (sig_v, sig_th) per sample, or None
+                    saturation_noise(P, t, saturation[0], saturation[1], kprev + 1, b + 1)
                 task.advance(float(b - kprev))
             kprev = b
             P_minus[e] = P

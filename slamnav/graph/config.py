@@ -25,6 +25,17 @@ class GraphConfig:
     gnss_robust: str = "huber"
     #: robust kernel parameter (in sigmas)
     gnss_robust_k: float = 2.0
+    #: online GNSS outlier gate (isam2, fixed-lag; docs/graph.md): a fix whose antenna position
+    #: is farther from the preintegrated prediction than this chi-square probability (3 dof,
+    #: prediction + fix covariance) is not added; 0 = no gate. Batch counts the factors whose
+    #: final residual exceeds the same threshold as outliers
+    gnss_gate_prob: float = 0.9999
+    #: model-mismatch allowance of the gate, m (1-sigma per axis, added to the prediction's
+    #: covariance): the graph's marginals do not know unmodelled motion (a handheld IMU picked
+    #: up: 0.13 m residual against a 0.015 m predicted sigma on the real walk log, docs/graph.md)
+    gnss_gate_floor_m: float = 0.5
+    #: after this long without an accepted fix the next one is admitted whatever its residual
+    gnss_gate_max_reject_s: float = 2.0
     #: use the GNSS velocity where a fix has it
     use_gnss_velocity: bool = True
     #: use landmark observations when the log has them
@@ -127,6 +138,12 @@ class GraphConfig:
                 bad(key, f"must be a finite number >= 0 (0 = from the IMU spec), got {v!r}")
         if not self.online_covariance_interval_s >= 0:
             bad("online_covariance_interval_s", "must be >= 0")
+        if not (0.0 <= self.gnss_gate_prob < 1.0):
+            bad("gnss_gate_prob", f"must be in [0, 1) (0 = no gate), got {self.gnss_gate_prob!r}")
+        for key in ("gnss_gate_max_reject_s", "gnss_gate_floor_m"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                bad(key, f"must be a finite number >= 0, got {v!r}")
         if self.fixed_lag_kind not in FIXED_LAG_KINDS:
             bad("fixed_lag_kind", "must be incremental or batch")
         for key in ("gnss_robust_k", "landmark_robust_k", "prior_tilt_sigma_deg",

@@ -19,7 +19,8 @@ from ..estimator import RunDiagnostics, RunResult
 from ..progress import Progress
 from ..types import FlightLog
 from . import batch as bt
-from .diagnostics import gnss_series
+from .batch_outliers import outlier_fixes, without_fixes
+from .diagnostics import downweighted, gnss_series, outlier_series
 from .landmark_factors import LandmarkBuilder, landmark_epochs
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
@@ -27,6 +28,9 @@ from .problem import build_problem
 log_ = logging.getLogger(__name__)
 
 NAMES = ("batch", "isam2", "fixed-lag")
+#: at most this many re-solves of the batch outlier removal; every fix is re-tested at each
+#: solution, so good fixes next to a spike (pulled at first) come back
+_OUTLIER_PASSES = 4
 
 
 def _landmarks(log: FlightLog, config: SlamnavConfig):
@@ -47,23 +51,28 @@ class BatchEstimator:
         lmb = _landmarks(log, config)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task)
-        graph = gtsam.NonlinearFactorGraph()
-        for fs in prob.factors:
-            for f in fs:
-                graph.add(f)
         init = prob.initial_values()
+        lm_facs = []
         if lmb is not None:
             lmb.attach(prob)
             for k in range(prob.n):
                 new_vals, facs = lmb.process(k, prob.init_R[k], prob.init_p[k])
                 for key, pt in new_vals.items():
                     init.insert(key, pt)
-                for f in facs:
-                    graph.add(f)
+                lm_facs += facs
+        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set())
         t_build = time.perf_counter() - wall0
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=None):
             res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep)
+            outliers: set[int] = set()
+            for _ in range(_OUTLIER_PASSES):  # module batch_outliers
+                found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)
+                if found == outliers:
+                    break
+                outliers = found
+                graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers)
+                res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep)
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None):
             marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep)
@@ -75,10 +84,15 @@ class BatchEstimator:
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
         traj = to_trajectory(prob.frame, states, prob.seg, log.imu, label="batch")
-        series = gnss_series(prob.gnss_records, states, prob.kf_t, prob.lever_arm_b, cfg)
+        used = {id(r.factor) for r in prob.gnss_records if r.k not in outliers}
+        series = gnss_series(prob.gnss_records, states, prob.kf_t, prob.lever_arm_b, cfg,
+                             lambda f: id(f) in used)
+        series.update(outlier_series(prob, outliers))
         if lmb is not None:
             series.update(lmb.residual_series(res))
         counters = dict(prob.counters, solver_fallbacks=rep.fallbacks, lm_iterations=rep.iterations,
+                        gnss_outliers=len(outliers),
+                        gnss_downweighted=downweighted(series),
                         **(lmb.counters if lmb is not None else {}))
         values = {"factorization": rep.factorization, "final_error": rep.final_error,
                   "unobservable": ", ".join(sorted(set(rep.unobservable))),
@@ -89,6 +103,7 @@ class BatchEstimator:
         events = [(float(t), s) for t, s in prob.events] + [(float(prob.kf_t[-1]), e) for e in rep.events]
         return RunResult(estimator=self.name, trajectory=traj, landmark_map=lmap,
                          diagnostics=RunDiagnostics(counters=counters, values=values, series=series,
+                                                    warnings=prob.warnings,
                                                     events=events),
                          output_note=OUTPUT_NOTE)
 

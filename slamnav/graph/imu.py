@@ -19,15 +19,18 @@ from ..types import ImuNoiseSpec
 
 def make_params(noise: ImuNoiseSpec, g_n0: np.ndarray, omega_ie_n0: np.ndarray,
                 integration_sigma: float, extra_gyro_bias_var: np.ndarray | None = None,
-                extra_accel_bias_var: np.ndarray | None = None) -> gtsam.PreintegrationCombinedParams:
+                extra_accel_bias_var: np.ndarray | None = None, extra_gyro_white_var: float = 0.0,
+                extra_accel_white_var: float = 0.0) -> gtsam.PreintegrationCombinedParams:
     """Preintegration parameters for one interval. ``g_n0``: gravity vector (m/s^2, in n0,
     pointing down); ``omega_ie_n0``: Earth rate in n0 (rad/s). Densities are continuous-time.
     ``extra_*_bias_var``: per-axis variance densities added to the bias random walk's
-    ((rad/s)^2/s, (m/s^2)^2/s; body FRD), e.g. :func:`unmodelled_bias_var`."""
+    ((rad/s)^2/s, (m/s^2)^2/s; body FRD), e.g. :func:`unmodelled_bias_var`.
+    ``extra_*_white_var``: white-noise variance densities added on every axis ((rad/s)^2 s,
+    (m/s^2)^2 s), e.g. over the saturated samples of an interval (:func:`saturation_white_var`)."""
     p = gtsam.PreintegrationCombinedParams(np.asarray(g_n0, float))
     eye = np.eye(3)
-    p.setGyroscopeCovariance(max(noise.gyro_arw, 1e-9) ** 2 * eye)
-    p.setAccelerometerCovariance(max(noise.accel_vrw, 1e-9) ** 2 * eye)
+    p.setGyroscopeCovariance((max(noise.gyro_arw, 1e-9) ** 2 + extra_gyro_white_var) * eye)
+    p.setAccelerometerCovariance((max(noise.accel_vrw, 1e-9) ** 2 + extra_accel_white_var) * eye)
     p.setIntegrationCovariance(integration_sigma ** 2 * eye)
     g_var = np.full(3, max(noise.gyro_bias_rw, 1e-12) ** 2)
     a_var = np.full(3, max(noise.accel_bias_rw, 1e-12) ** 2)
@@ -114,3 +117,12 @@ def unmodelled_bias_var(mean_input: np.ndarray, scale_sigma: float, misalign_sig
     (``deadband`` passed on)."""
     w = swept_variance(mean_input, deadband)
     return scale_sigma**2 * w + misalign_sigma**2 * (w.sum(axis=1, keepdims=True) - w)
+
+
+def saturation_white_var(dt: np.ndarray, mask: np.ndarray, rail: float) -> float:
+    """White-noise variance density ((unit)^2 s) that gives one keyframe interval of pieces
+    ``dt`` the integrated error variance of its saturated pieces ``mask``
+    (:func:`slamnav.ins.saturation.velocity_sigma` squared): ``q T = sigma^2``."""
+    from ..ins.saturation import velocity_sigma
+    T = float(np.sum(dt))
+    return velocity_sigma(dt, mask, rail) ** 2 / T if T > 0 and mask.any() else 0.0

@@ -25,7 +25,8 @@ from ..estimator import RunDiagnostics, RunResult
 from ..progress import Progress
 from ..types import FlightLog
 from . import batch as bt
-from .diagnostics import gnss_series
+from .diagnostics import downweighted, gate_series, gnss_series
+from .gnss_gate import OnlineGnssGate
 from .imu import bias_to_gtsam
 from .keys import B, V, X, key_in_message
 from .landmark_factors import LandmarkBuilder, landmark_epochs
@@ -97,6 +98,9 @@ class _Solver:
         return (s.calculateEstimatePose3(X(k)), s.calculateEstimateVector(V(k)),
                 s.calculateEstimateConstantBias(B(k)))
 
+    def marginal(self, kind: str, k: int) -> np.ndarray:
+        return self.s.marginalCovariance(X(k) if kind == "x" else V(k))
+
     def cov(self, k: int):
         s = self.s
         cx = s.marginalCovariance(X(k))
@@ -144,11 +148,16 @@ class IncrementalEstimator:
         lm_stamp: dict[int, float] = {}
         lm_dropped = lm_unfixed = 0
         arm = prob.lever_arm_b
+        gate = OnlineGnssGate(prob.gnss_records, kf_t, arm, cfg.gnss_gate_prob,
+                              cfg.gnss_gate_max_reject_s, cfg.gnss_gate_floor_m)
         with progress.task(f"graph: {self.name}", total=K, unit="kf") as task:
             for k in range(K):
+                fix_used = gate.screen(k, prev, prob.pims[k - 1] if k else None,
+                                       lambda kind, i: solver.marginal(kind, i))
                 g = gtsam.NonlinearFactorGraph()
                 for f in prob.factors[k]:
-                    g.add(f)
+                    if gate.admits(f):
+                        g.add(f)
                 vals = gtsam.Values()
                 if k == 0:
                     R, p, v, b = prob.init_R[0], prob.init_p[0], prob.init_v[0], zero
@@ -157,7 +166,7 @@ class IncrementalEstimator:
                     ns = prob.pims[k - 1].predict(gtsam.NavState(pose_.rotation(), pose_.translation(), v_), b)
                     R, p, v = ns.attitude().matrix(), ns.position(), ns.velocity()
                     j = prob.fix_at_kf[k]
-                    if j >= 0:
+                    if j >= 0 and fix_used:
                         p = prob.gnss.p_ant_n0[j] - R @ arm
                         if prob.gnss.has_vel[j] and cfg.use_gnss_velocity:
                             v = prob.gnss.v_ant_n0[j]
@@ -242,7 +251,8 @@ class IncrementalEstimator:
         causal = KeyframeStates(t=kf_t, R=cR, p=cp, v=cv, bg=cbg, ba=cba, cov_idx=idx, cov_xv=ccov, cov_b=ccb)
         extra = {}
         values = {"factorization": fac, "unobservable": ", ".join(sorted(set(unobs)))}
-        counters = dict(prob.counters, solver_fallbacks=fallbacks)
+        counters = dict(prob.counters, solver_fallbacks=fallbacks, gnss_outliers=gate.outliers,
+                        gnss_outliers_readmitted=gate.forced)
         if lmb is not None:
             counters.update(lmb.counters, landmark_factors_dropped_outside_window=lm_dropped)
             if kind == "fixed-lag":
@@ -273,7 +283,7 @@ class IncrementalEstimator:
             extra["smoothed"] = to_trajectory(prob.frame, sm, prob.seg, log.imu, label="isam2-smoothed")
             if lmb is not None:
                 lmap = lmb.landmark_map(res, marg, prob.frame)
-            series = gnss_series(prob.gnss_records, sm, kf_t, arm, cfg)
+            series = gnss_series(prob.gnss_records, sm, kf_t, arm, cfg, gate.admits)
             main = to_trajectory(prob.frame, causal, prob.seg, log.imu, label="isam2", causal=True)
             values["smoothed_covariances"] = "marginals" if marg is not None else "none"
             unobs += rep.unobservable
@@ -285,7 +295,7 @@ class IncrementalEstimator:
             main = to_trajectory(prob.frame, lagged, prob.seg, log.imu, label="fixed-lag")
             extra["causal"] = to_trajectory(prob.frame, causal, prob.seg, log.imu, label="fixed-lag-causal",
                                             causal=True)
-            series = gnss_series(prob.gnss_records, lagged, kf_t, arm, cfg)
+            series = gnss_series(prob.gnss_records, lagged, kf_t, arm, cfg, gate.admits)
             values["fixed_lag_s"] = cfg.fixed_lag_s
             values["fixed_lag_kind"] = cfg.fixed_lag_kind
         values["time_build_s"] = t_build
@@ -294,6 +304,8 @@ class IncrementalEstimator:
         values["latency_median_s"] = float(np.median(lat))
         values["latency_p95_s"] = float(np.percentile(lat, 95))
         values["latency_max_s"] = float(lat.max())
+        series.update(gate_series(gate))
+        counters["gnss_downweighted"] = downweighted(series)
         from ..estimator import TimeSeries
         series["update_latency"] = TimeSeries(t=kf_t, values=lat, columns=("s",), unit="s")
         if kind == "isam2":
@@ -305,6 +317,7 @@ class IncrementalEstimator:
         return RunResult(estimator=self.name, trajectory=main, landmark_map=lmap,
                          extra_trajectories=extra,
                          diagnostics=RunDiagnostics(counters=counters, values=values, latencies_s=lat,
+                                                    warnings=prob.warnings,
                                                     series=series, events=events),
                          output_note=note)
 

@@ -21,13 +21,14 @@ import numpy as np
 
 from .. import frames
 from ..errors import EstimatorError
+from ..ins.saturation import ImuRange, detect_saturation, warning_text
 from ..types import FlightLog, ImuNoiseSpec
 from . import alignment, factors as fb, imu_calibration as ic
 from .config import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
                    gnss_in_frame, velocity_near)
 from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,
-                  preintegrate_const_bias, unmodelled_bias_var)
+                  preintegrate_const_bias, saturation_white_var, unmodelled_bias_var)
 from .keyframes import ImuSegments, select_keyframes, split_imu
 from .tangent import TangentFrame
 
@@ -47,6 +48,7 @@ class GnssFactorRecord:
     kind: str  #: "pos" | "vel"
     z_n0: np.ndarray  #: measured (antenna position, or body velocity after the arm term)
     cov_n0: np.ndarray
+    factor: object = None  #: the gtsam factor in ``GraphProblem.factors[k]``
 
 
 @dataclass(eq=False)
@@ -68,6 +70,8 @@ class GraphProblem:
     #: per keyframe: initial values of variables other than x, v, b first used by its factors
     #: (the slow bias c and the scale/misalignment vector k when they are estimated)
     extra_values: list = field(default_factory=list)
+    #: one-line warnings for run.json (IMU saturation, GNSS time tags)
+    warnings: list = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -236,6 +240,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     K = kf_t.size
     R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
     extra = unmodelled_bias_densities(log, seg, kf_t, cfg)
+    sat = detect_saturation(imu.gyro, imu.accel, ImuRange.from_extra(log.meta.extra))
     calib = cfg.estimate_imu_scale_misalignment
     integrate = preintegrate_const_bias if calib else preintegrate
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
@@ -266,11 +271,15 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                 # one parameter object per gravity vector, shared by the intervals that use it
                 params = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
             p_k = params
-            if extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any()):
-                p_k = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
-                                  extra[0][k - 1], extra[1][k - 1])
             s = slice(seg.start[k - 1], seg.start[k])
             smp = seg.sample[s]
+            q_g = saturation_white_var(seg.dt[s], sat.gyro[smp], sat.gyro_rail)
+            q_a = saturation_white_var(seg.dt[s], sat.accel[smp], sat.accel_rail)
+            ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
+            if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
+                p_k = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
+                                  extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
+                                  q_g, q_a)
             pim = integrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
             pims.append(pim)
             state = pim.predict(state, zero)
@@ -336,19 +345,24 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             continue
         facs[k].append(fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm,
                                                cfg.gnss_robust, cfg.gnss_robust_k))
-        records.append(GnssFactorRecord(k, int(j), "pos", g.p_ant_n0[j], g.pos_cov_n0[j]))
+        records.append(GnssFactorRecord(k, int(j), "pos", g.p_ant_n0[j], g.pos_cov_n0[j], facs[k][-1]))
         n_pos += 1
         if g.has_vel[j] and cfg.use_gnss_velocity:
             v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
             z = g.v_ant_n0[j] - v_arm
             facs[k].append(fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm,
                                                    cfg.gnss_robust, cfg.gnss_robust_k))
-            records.append(GnssFactorRecord(k, int(j), "vel", z, g.vel_cov_n0[j]))
+            records.append(GnssFactorRecord(k, int(j), "vel", z, g.vel_cov_n0[j], facs[k][-1]))
             n_vel += 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
-                "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+                "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1,
+                "imu_saturated_samples": sat.count}
+    warnings = []
+    if sat.count:
+        warnings.append(warning_text(sat, imu.t))
+        log_.warning("%s", warnings[-1])
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
                         gnss_records=records, counters=counters, events=events,
-                        extra_values=extra_values)
+                        extra_values=extra_values, warnings=warnings)

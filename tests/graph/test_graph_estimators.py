@@ -84,8 +84,9 @@ def test_gnss_spikes_do_not_pull_the_solution(noisy):
     lla[bad, 0] += 30.0 / 6.37e6
     spiky = noisy.replace(gnss=GnssFixes(g.t, lla, g.pos_sigma_n, g.vel_n, g.vel_sigma_n, g.quality))
     err = {}
-    for kern in ("none", "huber"):
-        r = make_estimator("batch").run(spiky, _cfg(gnss_robust=kern, use_gnss_velocity=False), None)
+    for kern in ("none", "huber"):  # the kernel alone: outlier removal off
+        r = make_estimator("batch").run(spiky, _cfg(gnss_robust=kern, use_gnss_velocity=False,
+                                                    gnss_gate_prob=0.0), None)
         err[kern] = np.abs(pos_error_m(r.trajectory, noisy.truth)).max()
         if kern == "huber":
             w = r.diagnostics.series["gnss_kernel_weight"]
@@ -93,8 +94,19 @@ def test_gnss_spikes_do_not_pull_the_solution(noisy):
             ws = w.values[np.isin(np.round(w.t, 6), np.round(spike_t, 6))]
             assert ws.size and ws.max() < 0.1  # the spikes are down-weighted
             assert np.median(w.values) == 1.0
+            assert r.diagnostics.counters["gnss_downweighted"] >= bad.size
+            assert r.diagnostics.counters["gnss_outliers"] == 0
     assert err["huber"] < 0.5
     assert err["none"] > 2.0 * err["huber"]
+    # outlier removal (default on) without any kernel: exactly the spikes in the graph (12.2 s
+    # is closer than keyframe_dt_s to 12.0 s: unused) are taken out
+    r = make_estimator("batch").run(spiky, _cfg(gnss_robust="none", use_gnss_velocity=False), None)
+    rej = r.diagnostics.series["gnss_outlier_rejected"]
+    in_graph = np.round(g.t[bad][np.isin(np.round(g.t[bad], 6), np.round(rej.t, 6))], 6)
+    assert in_graph.size == bad.size - 1
+    assert r.diagnostics.counters["gnss_outliers"] == in_graph.size
+    np.testing.assert_array_equal(np.round(rej.t[rej.values > 0.5], 6), in_graph)
+    assert np.abs(pos_error_m(r.trajectory, noisy.truth)).max() <= err["huber"]
 
 
 def test_isam2_smoothed_matches_batch_and_outage_is_bridged(noisy):

@@ -1,0 +1,39 @@
+"""Batch GNSS outlier removal: after a first Levenberg-Marquardt solve (robust kernel on), the
+GNSS fixes whose antenna residual at the solution fails the online gate's test (chi-square
+``gnss_gate_prob``, 3 dof, against the fix's covariance plus ``gnss_gate_floor_m``; see
+:mod:`.gnss_gate`) are taken out -- their position and velocity factors -- and the graph is
+solved again from the first solution; every fix is tested again at the new solution (good fixes
+pulled by a neighbouring spike come back), until the set no longer changes. A kernel only bounds a spike's pull (a 50 m spike claiming
+1 cm still moved the Huber solution by 0.38 m on the real walk log); removing it does not."""
+
+from __future__ import annotations
+
+import gtsam
+import numpy as np
+
+from .factors import mahalanobis
+from .gnss_gate import gate_d2
+from .keys import X
+
+
+def outlier_fixes(records, values: gtsam.Values, lever_arm_b: np.ndarray, cfg) -> set[int]:
+    """Keyframe indices whose GNSS position residual at ``values`` fails the gate's test."""
+    rec = [r for r in records if r.kind == "pos"]
+    if not rec or cfg.gnss_gate_prob <= 0.0:
+        return set()
+    poses = [values.atPose3(X(r.k)) for r in rec]
+    pred = np.array([p.translation() + p.rotation().matrix() @ lever_arm_b for p in poses])
+    C = np.array([r.cov_n0 for r in rec]) + cfg.gnss_gate_floor_m ** 2 * np.eye(3)
+    d = mahalanobis(pred - np.array([r.z_n0 for r in rec]), C)
+    return {r.k for r, dd in zip(rec, d) if dd ** 2 > gate_d2(cfg.gnss_gate_prob)}
+
+
+def without_fixes(factors_per_kf, records, ks: set[int]) -> gtsam.NonlinearFactorGraph:
+    """The graph of ``factors_per_kf`` without the GNSS factors of keyframes ``ks``."""
+    drop = {id(r.factor) for r in records if r.k in ks}
+    graph = gtsam.NonlinearFactorGraph()
+    for fs in factors_per_kf:
+        for f in fs:
+            if id(f) not in drop:
+                graph.add(f)
+    return graph

@@ -1,0 +1,103 @@
+"""Navigation faults injected into the real walk log (consumer MEMS ~166 Hz, RTK 4 Hz), each
+under seeded variants: GNSS spikes that claim 1 cm and a spiked burst. The error is the
+horizontal antenna error against the log's own RTK-fixed epochs (the unspiked fixes), maximum
+within +-5 s of each fault, compared with the clean run in the same windows."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slamnav.config import default_config
+from slamnav.estimator import get_estimator
+from slamnav.io.manifest import load_manifest
+from slamnav.sim import nav_faults as nf
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _io_conftest():
+    """tests/io/conftest.py (its path helper for the shared real data), loaded by path."""
+    spec = importlib.util.spec_from_file_location("io_conftest", REPO / "tests" / "io" / "conftest.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+GRAPHS = ("batch", "isam2", "fixed-lag")
+
+
+def _walk_dir() -> Path:
+    """The walk log in the repository's datasets when it is there, else the shared data."""
+    d = REPO / "datasets" / "real" / "rtklib_walk_0827"
+    return d if (d / "flight.toml").is_file() else _io_conftest().shared_data_dir() / "rtklib_walk_0827"
+
+
+@pytest.fixture(scope="module")
+def walk():
+    d = _walk_dir()
+    assert (d / "flight.toml").is_file(), f"real walk log not found at {d}"
+    return load_manifest(d / "flight.toml")
+
+
+@pytest.fixture(scope="module")
+def clean(walk):
+    return {e: get_estimator(e).run(walk, default_config()) for e in GRAPHS}
+
+
+def _fault_candidates(g) -> np.ndarray:
+    """RTK-fixed epochs with fixed epochs within +-5 s around them (a reference to score)."""
+    q1 = np.flatnonzero(g.quality == 1)
+    q1 = q1[(g.t[q1] > g.t[0] + 10) & (g.t[q1] < g.t[-1] - 10)]
+    return q1[[np.all(g.quality[max(i - 20, 0):i + 21] == 1) for i in q1]]
+
+
+def _window_max(tr, log, times) -> float:
+    from slamnav.eval.align import interpolate_trajectory
+    from slamnav.geo import lla_diff_to_ned
+    g = log.gnss
+    ref = np.flatnonzero(g.quality == 1)
+    near = np.zeros(ref.size, bool)
+    for tf in times:
+        near |= np.abs(g.t[ref] - tf) <= 5.0
+    est = interpolate_trajectory(tr, g.t[ref[near]])
+    e = lla_diff_to_ned(est.lla, g.lla[ref[near]])  # the walk's lever arm is zero
+    return float(np.hypot(e[:, 0], e[:, 1]).max())
+
+
+def test_clean_walk_has_no_gnss_outliers(clean):
+    for e, r in clean.items():
+        assert r.diagnostics.counters["gnss_outliers"] == 0, e
+
+
+@pytest.mark.parametrize("magnitude_m", [25.0, 50.0])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_single_spikes_are_rejected_by_every_graph_estimator(walk, clean, seed, magnitude_m):
+    rng = np.random.default_rng(seed)
+    g, idx = nf.random_spikes(walk.gnss, rng, 6, magnitude_m, _fault_candidates(walk.gnss))
+    bad = walk.replace(gnss=g)
+    times = walk.gnss.t[idx]
+    for e in GRAPHS:
+        r = get_estimator(e).run(bad, default_config())
+        c = r.diagnostics.counters
+        assert c["gnss_outliers"] == idx.size, e
+        w = r.diagnostics.series["gnss_kernel_weight"]
+        assert np.all(w.values[np.isin(np.round(w.t, 3), np.round(times, 3))] == 0.0), e
+        err, ref = _window_max(r.trajectory, walk, times), _window_max(clean[e].trajectory, walk, times)
+        assert err <= 2.0 * ref, (e, err, ref)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_five_epoch_burst(walk, clean, seed):
+    rng = np.random.default_rng(seed)
+    i0 = int(rng.choice(_fault_candidates(walk.gnss)))
+    az = rng.uniform(0, 2 * np.pi)
+    bad = walk.replace(gnss=nf.spike_gnss(walk.gnss, np.arange(i0, i0 + 5),
+                                          25.0 * np.array([np.cos(az), np.sin(az), 0.0])))
+    times = walk.gnss.t[i0:i0 + 5]
+    for e, bar in (("batch", 1.0), ("isam2", 2.0), ("fixed-lag", 2.0)):
+        r = get_estimator(e).run(bad, default_config())
+        assert r.diagnostics.counters["gnss_outliers"] == 5, e
+        assert _window_max(r.trajectory, walk, times) <= bar, e
