@@ -23,6 +23,7 @@ from ..estimator import RunDiagnostics, RunResult, TimeSeries
 from ..frames import euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
 from ..ins.alignment import Alignment, coarse_alignment
 from ..ins.mechanization import increments_from_rates
+from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, per_sample_sigmas, warning_text
 from ..progress import NULL_PROGRESS, Progress
 from ..types import FlightLog, Trajectory
@@ -61,13 +62,16 @@ class EkfEstimator:
         align = initial_state(t, gyro, accel, gnss, meta, config)
         dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
         sat = detect_saturation(gyro, accel, ImuRange.from_extra(meta.extra))
-        warnings = [warning_text(sat, t)] if sat.count else []
+        jumps = time_tag_jumps(gnss)
+        warnings = [w for w in (warning_text(sat, t) if sat.count else None,
+                                time_tag_warning(jumps)) if w]
         for w in warnings:
             log.warning("%s", w)
         fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
                           per_sample_sigmas(sat, dt) if sat.count else None)
         counters.update(fwd.counters)
         counters["imu_saturated_samples"] = sat.count
+        counters["gnss_time_jumps"] = int(jumps.t.size)
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events
         traj_f = _trajectory(t, fwd, layout, cfg, label=f"{self.name}-forward" if self.smooth else self.name)
         extra = {}

@@ -107,18 +107,19 @@ def inflate(P: np.ndarray, rho: float) -> None:
 def saturation_noise(P: np.ndarray, t: np.ndarray, sig_v: np.ndarray, sig_th: np.ndarray,
                      k0: int, k1: int) -> None:
     """Add, in place, the error of the saturated samples ``k0 .. k1-1`` (per-sample 1-sigmas of
-    :func:`slamnav.ins.saturation.per_sample_sigmas`, fully correlated over the block): velocity
-    and attitude, and the position error the velocity error integrates to by sample ``k1-1``."""
+    :func:`slamnav.ins.saturation.per_sample_sigmas`, summed over the block as one shock):
+    velocity and attitude, and the position error the velocity error integrates to by sample
+    ``k1-1``."""
     sv, sth = sig_v[k0:k1], sig_th[k0:k1]
     if not (sv.any() or sth.any()):
         return
     a_v = float(sv.sum())
     a_p = float(np.sum(sv * (t[k1 - 1] - t[k0:k1])))
     eye = np.eye(3)
+    # no position-velocity correlation: its exact ratio (the shape of the shock) is unknown, and
+    # a rank-one block would make the fixes' small sigmas reject any other shape
     P[0:3, 0:3] += a_p * a_p * eye
     P[3:6, 3:6] += a_v * a_v * eye
-    P[0:3, 3:6] += a_p * a_v * eye
-    P[3:6, 0:3] += a_p * a_v * eye
     P[6:9, 6:9] += float(sth.sum()) ** 2 * eye
 
 

@@ -121,6 +121,9 @@ class GraphConfig:
     #: chained; effective bias = slow bias + K u per interval, docs/graph.md) with the same prior
     #: sigmas as above; batch and isam2 (not fixed-lag); excludes unmodelled_imu_errors
     estimate_imu_scale_misalignment: bool = False
+    #: opt-in: estimate one constant GNSS latency (s; a fix stamped t measured the antenna at
+    #: t - latency) as a graph variable (batch only; docs/graph.md)
+    estimate_gnss_latency: bool = False
 
     def __post_init__(self):
         def bad(key, msg):

@@ -21,6 +21,7 @@ from ..types import FlightLog
 from . import batch as bt
 from .batch_outliers import outlier_fixes, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
+from .latency import latency_estimate
 from .landmark_factors import LandmarkBuilder, landmark_epochs
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
@@ -83,6 +84,10 @@ class BatchEstimator:
                                        rep, graph, joint=not with_lm)
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
+        latency = {}
+        if cfg.estimate_gnss_latency:
+            tau, sig = latency_estimate(res, marg)
+            latency = {"gnss_latency_s": tau, "gnss_latency_sigma_s": sig}
         traj = to_trajectory(prob.frame, states, prob.seg, log.imu, label="batch")
         used = {id(r.factor) for r in prob.gnss_records if r.k not in outliers}
         series = gnss_series(prob.gnss_records, states, prob.kf_t, prob.lever_arm_b, cfg,
@@ -99,7 +104,7 @@ class BatchEstimator:
                   "covariances": "none (marginals failed)" if marg is None else
                   ("marginals, pose/velocity blocks" if with_lm else "marginals, joint pose-velocity"),
                   "time_build_s": t_build, "time_solve_s": t_solve, "time_marginals_s": t_marg,
-                  "nav_frame": "local NED tangent frame at the first GNSS fix (n0)"}
+                  "nav_frame": "local NED tangent frame at the first GNSS fix (n0)", **latency}
         events = [(float(t), s) for t, s in prob.events] + [(float(prob.kf_t[-1]), e) for e in rep.events]
         return RunResult(estimator=self.name, trajectory=traj, landmark_map=lmap,
                          diagnostics=RunDiagnostics(counters=counters, values=values, series=series,

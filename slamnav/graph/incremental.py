@@ -123,6 +123,9 @@ class IncrementalEstimator:
         if kind == "fixed-lag" and cfg.estimate_imu_scale_misalignment:
             raise EstimatorError("fixed-lag cannot estimate the IMU scale factors/misalignments "
                                  "(a variable shared by every keyframe); use batch or isam2")
+        if cfg.estimate_gnss_latency:
+            raise EstimatorError("the GNSS latency is estimated by batch only (a variable shared "
+                                 "by every GNSS factor)")
         wall0 = time.perf_counter()
         lmb = (LandmarkBuilder(log.landmarks, cfg, online=True)
                if (cfg.use_landmarks and log.landmarks) else None)

@@ -21,9 +21,10 @@ import numpy as np
 
 from .. import frames
 from ..errors import EstimatorError
+from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, warning_text
 from ..types import FlightLog, ImuNoiseSpec
-from . import alignment, factors as fb, imu_calibration as ic
+from . import alignment, factors as fb, imu_calibration as ic, latency as lat
 from .config import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
                    gnss_in_frame, velocity_near)
@@ -121,6 +122,16 @@ def interval_means(log: FlightLog, seg: ImuSegments) -> tuple[np.ndarray, np.nda
     w_mean = np.add.reduceat(log.imu.gyro[seg.sample] * w, starts) / T[:, None]
     f_mean = np.add.reduceat(log.imu.accel[seg.sample] * w, starts) / T[:, None]
     return T, w_mean, f_mean
+
+
+def _accelerations(log: FlightLog, seg: ImuSegments, frame: TangentFrame, Rs: np.ndarray,
+                   ps: np.ndarray) -> np.ndarray:
+    """(K, 3) acceleration in n0 at each keyframe: the mean specific force of the interval
+    ending there (the first interval for k = 0) at the initial attitude, plus gravity (the
+    Coriolis term, ~1e-4 of the speed, left out)."""
+    _, _, f_mean = interval_means(log, seg)
+    f_k = np.vstack([f_mean[:1], f_mean])
+    return np.array([R @ f + frame.gravity_n0(p) for R, f, p in zip(Rs, f_k, ps)])
 
 
 def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
@@ -336,6 +347,11 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)
     else:
         facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
+    if cfg.estimate_gnss_latency:
+        extra_values = extra_values or [gtsam.Values() for _ in range(K)]
+        extra_values[0].insert(lat.D, np.zeros(1))
+        facs[0].append(lat.latency_prior())
+        acc = _accelerations(log, seg, frame, Rs, ps)
     n_pos = n_vel = 0
     for k in range(K):
         if k > 0:
@@ -343,24 +359,34 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         j = fix[k]
         if j < 0:
             continue
-        facs[k].append(fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm,
-                                               cfg.gnss_robust, cfg.gnss_robust_k))
+        if cfg.estimate_gnss_latency:
+            model = fb.robust(fb.gaussian(g.pos_cov_n0[j]), cfg.gnss_robust, cfg.gnss_robust_k)
+            facs[k].append(lat.latency_position_factor(k, g.p_ant_n0[j], model, arm))
+        else:
+            facs[k].append(fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm,
+                                                   cfg.gnss_robust, cfg.gnss_robust_k))
         records.append(GnssFactorRecord(k, int(j), "pos", g.p_ant_n0[j], g.pos_cov_n0[j], facs[k][-1]))
         n_pos += 1
         if g.has_vel[j] and cfg.use_gnss_velocity:
             v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
             z = g.v_ant_n0[j] - v_arm
-            facs[k].append(fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm,
-                                                   cfg.gnss_robust, cfg.gnss_robust_k))
+            if cfg.estimate_gnss_latency:
+                model = fb.robust(fb.gaussian(g.vel_cov_n0[j]), cfg.gnss_robust, cfg.gnss_robust_k)
+                facs[k].append(lat.latency_velocity_factor(k, z, model, acc[k]))
+            else:
+                facs[k].append(fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm,
+                                                       cfg.gnss_robust, cfg.gnss_robust_k))
             records.append(GnssFactorRecord(k, int(j), "vel", z, g.vel_cov_n0[j], facs[k][-1]))
             n_vel += 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1,
                 "imu_saturated_samples": sat.count}
-    warnings = []
-    if sat.count:
-        warnings.append(warning_text(sat, imu.t))
-        log_.warning("%s", warnings[-1])
+    jumps = time_tag_jumps(gfix)
+    counters["gnss_time_jumps"] = int(jumps.t.size)
+    warnings = [w for w in (warning_text(sat, imu.t) if sat.count else None,
+                            time_tag_warning(jumps)) if w]
+    for w in warnings:
+        log_.warning("%s", w)
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,

@@ -58,6 +58,30 @@ class ImuSection:
     noise: dict | None = None
     time_offset_s: float = 0.0
     gps_week: int | None = None
+    #: stated full scale per axis: ``{ gyro_dps = 2000, accel_mps2 = 156.9 }`` (either may be
+    #: left out): samples at it are saturated (slamnav.ins.saturation)
+    range: dict | None = None
+
+
+#: keys of ``[imu] range`` and the FlightMeta.extra keys they are kept under
+IMU_RANGE_KEYS = MappingProxyType({"gyro_dps": "imu_range_gyro_dps",
+                                   "accel_mps2": "imu_range_accel_mps2"})
+
+
+def _imu_range(sec: ImuSection, source) -> dict[str, str]:
+    """``[imu] range`` validated, as FlightMeta.extra entries."""
+    if sec.range is None:
+        return {}
+    out = {}
+    for k, v in sec.range.items():
+        if k not in IMU_RANGE_KEYS:
+            raise ConfigError(f"unknown key (known: {', '.join(IMU_RANGE_KEYS)})", source=source,
+                              key=f"imu.range.{k}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 < v < 1e6):
+            raise ConfigError(f"must be a number > 0 (full scale per axis), got {v!r}",
+                              source=source, key=f"imu.range.{k}")
+        out[IMU_RANGE_KEYS[k]] = repr(float(v))
+    return out
 
 
 @dataclass(frozen=True)
@@ -122,6 +146,7 @@ def parse_manifest(path: str | Path) -> Manifest:
         if not (math.isfinite(sec.time_offset_s) and abs(sec.time_offset_s) < 1e10):
             raise ConfigError("must be finite seconds (|offset| < 1e10)", source=path,
                               key=f"{stream}.time_offset_s")
+    _imu_range(m.imu, path)  # validated here, before any log is read
     g = m.gnss
     if g is not None:
         if not all(math.isfinite(x) for x in g.lever_arm_m):
@@ -287,7 +312,7 @@ def load_manifest(path: str | Path) -> FlightLog:
         extra={"manifest": str(path.resolve()), "imu_format": isec.format,
                "imu_path": imu.source, "gnss_format": m.gnss.format if m.gnss else "",
                "gnss_path": gs.source if gs else "", "clock": imu.clock,
-               "description": m.description},
+               "description": m.description, **_imu_range(isec, path)},
     )
     return FlightLog(meta=meta, imu=samples, gnss=fixes, truth=truth)
 

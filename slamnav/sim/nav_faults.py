@@ -50,5 +50,5 @@ def shift_gnss_time(gnss: GnssFixes, t_from: float, dt_s: float) -> GnssFixes:
     t = np.array(gnss.t)
     t[t >= t_from] += dt_s
     keep = np.r_[True, t[1:] > np.maximum.accumulate(t)[:-1]]  # a backward jump overlaps earlier tags
-    return GnssFixes(t, gnss.lla, gnss.pos_sigma_n, gnss.vel_n, gnss.vel_sigma_n,
-                     gnss.quality).select(keep)
+    return GnssFixes(t[keep], gnss.lla[keep], gnss.pos_sigma_n[keep], gnss.vel_n[keep],
+                     gnss.vel_sigma_n[keep], gnss.quality[keep])

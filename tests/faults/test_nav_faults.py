@@ -27,6 +27,7 @@ def _io_conftest():
     return mod
 
 GRAPHS = ("batch", "isam2", "fixed-lag")
+ALL = GRAPHS + ("ekf",)
 
 
 def _walk_dir() -> Path:
@@ -44,7 +45,7 @@ def walk():
 
 @pytest.fixture(scope="module")
 def clean(walk):
-    return {e: get_estimator(e).run(walk, default_config()) for e in GRAPHS}
+    return {e: get_estimator(e).run(walk, default_config()) for e in ALL}
 
 
 def _fault_candidates(g) -> np.ndarray:
@@ -67,9 +68,12 @@ def _window_max(tr, log, times) -> float:
     return float(np.hypot(e[:, 0], e[:, 1]).max())
 
 
-def test_clean_walk_has_no_gnss_outliers(clean):
+def test_clean_walk_has_no_gnss_outliers_nor_warnings(clean):
     for e, r in clean.items():
-        assert r.diagnostics.counters["gnss_outliers"] == 0, e
+        if e in GRAPHS:
+            assert r.diagnostics.counters["gnss_outliers"] == 0, e
+        assert r.diagnostics.counters["imu_saturated_samples"] == 0, e
+        assert r.diagnostics.warnings == (), e
 
 
 @pytest.mark.parametrize("magnitude_m", [25.0, 50.0])
@@ -101,3 +105,39 @@ def test_a_five_epoch_burst(walk, clean, seed):
         r = get_estimator(e).run(bad, default_config())
         assert r.diagnostics.counters["gnss_outliers"] == 5, e
         assert _window_max(r.trajectory, walk, times) <= bar, e
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_half_a_second_of_clipped_accelerometer(walk, clean, seed):
+    """50 rows pinned at +-156.9 m/s^2 (16 g): a warning, and the horizontal error within +-5 s
+    at most 5x the clean run's for ekf and batch."""
+    rng = np.random.default_rng(seed)
+    i0 = int(np.searchsorted(walk.imu.t, walk.gnss.t[rng.choice(_fault_candidates(walk.gnss))]))
+    bad = walk.replace(imu=nf.clip_accel(walk.imu, i0, 50, 156.9))
+    times = walk.imu.t[i0:i0 + 50]
+    for e in ("ekf", "batch"):
+        r = get_estimator(e).run(bad, default_config())
+        assert r.diagnostics.counters["imu_saturated_samples"] == 50, e
+        assert len(r.diagnostics.warnings) == 1 and "IMU saturation: 50 samples" in r.diagnostics.warnings[0]
+        err, ref = _window_max(r.trajectory, walk, times), _window_max(clean[e].trajectory, walk, times)
+        assert err <= 5.0 * ref, (e, err, ref)
+
+
+@pytest.mark.parametrize("jump_s,seed", [(0.2, 0), (1.0, 1), (-0.5, 2)])
+def test_gnss_time_tag_jump_is_a_warning_in_run_json(walk, tmp_path, jump_s, seed):
+    import json
+    import re
+
+    from slamnav.pipeline import run_log_to_dir
+    rng = np.random.default_rng(seed)
+    t_jump = float(walk.gnss.t[rng.choice(_fault_candidates(walk.gnss))])
+    bad = walk.replace(gnss=nf.shift_gnss_time(walk.gnss, t_jump, jump_s))
+    for e in ("ekf", "batch"):
+        run_log_to_dir(bad, e, tmp_path / e, default_config())
+        run = json.loads((tmp_path / e / "run.json").read_text())
+        assert run["counters"]["gnss_time_jumps"] == 1, e
+        (w,) = [w for w in run["warnings"] if w.startswith("GNSS time tags")]
+        m = re.search(r"largest ([+-][0-9.]+) s at t=([0-9.]+) s", w)
+        # the size: the mean Doppler velocity of a walk (steps) misses ~20 % over 0.75 s
+        assert float(m.group(1)) == pytest.approx(jump_s, abs=0.03 + 0.25 * abs(jump_s)), w
+        assert abs(float(m.group(2)) - t_jump) <= abs(jump_s) + 0.5, w

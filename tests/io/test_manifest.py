@@ -262,3 +262,17 @@ def test_imported_log_survives_the_native_format(tmp_path, kitti_files, walk_dir
         np.testing.assert_array_equal(back.imu.accel, log.imu.accel)
         np.testing.assert_array_equal(back.gnss.pos_sigma_n, log.gnss.pos_sigma_n)
         np.testing.assert_array_equal(back.gnss.quality, log.gnss.quality)
+
+
+def test_imu_range_is_kept_and_validated(tmp_path):
+    from slamnav.ins.saturation import ImuRange
+    _files(tmp_path)
+    log = load_manifest(_manifest(tmp_path, imu_extra='axes = "frd"\nrange = { gyro_dps = 250, accel_mps2 = 78.5 }'))
+    r = ImuRange.from_extra(log.meta.extra)
+    assert r.gyro_rad_s == pytest.approx(math.radians(250.0)) and r.accel_mps2 == 78.5
+    assert math.isnan(ImuRange.from_extra(load_manifest(_manifest(tmp_path)).meta.extra).accel_mps2)
+    for bad, key in (("{ accel_g = 8 }", "imu.range.accel_g"), ("{ gyro_dps = 0 }", "imu.range.gyro_dps"),
+                     ("{ accel_mps2 = -3 }", "imu.range.accel_mps2")):
+        with pytest.raises(ConfigError) as ei:
+            load_manifest(_manifest(tmp_path, imu_extra=f'axes = "frd"\nrange = {bad}'))
+        assert ei.value.key == key and "flight.toml" in str(ei.value)

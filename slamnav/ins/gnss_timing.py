@@ -1,0 +1,58 @@
+"""GNSS time-tag consistency (pure numpy): a fix's time tag against its own motion.
+
+Between consecutive fixes ``j-1, j`` with Doppler velocities, the displacement along the mean
+velocity ``v`` says how much time really passed: ``dt_motion = (dp . v) / |v|^2``. The
+difference to the tag interval, ``tau_j = (t_j - t_{j-1}) - dt_motion``, is 0 for consistent
+tags (a data gap included: the displacement grows with it) and the size of the jump where the
+receiver's clock jumped. It is trusted only where ``|v| tau`` stands out of the fixes' position
+sigmas (``SIGMAS`` of the along-track noise) and the speed is at least ``MIN_SPEED_MPS``. A
+constant latency leaves every ``tau_j`` at 0 (position and velocity are both late): that needs
+the inertial prediction (``graph.estimate_gnss_latency``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geo import lla_diff_to_ned
+from ..types import GnssFixes
+
+MIN_JUMP_S = 0.1
+MIN_SPEED_MPS = 0.5
+SIGMAS = 5.0
+MAX_INTERVAL_S = 2.0  #: longer intervals: the mean Doppler velocity no longer gives the path
+
+
+@dataclass(frozen=True, eq=False)
+class TimeTagJumps:
+    t: np.ndarray  #: tag of the fix after each jump
+    jump_s: np.ndarray  #: apparent jump (s; > 0: tags ahead of the motion)
+
+
+def time_tag_jumps(g: GnssFixes | None) -> TimeTagJumps:
+    """Apparent time-tag jumps between consecutive fixes (see the module doc)."""
+    if g is None or len(g) < 2:
+        return TimeTagJumps(np.zeros(0), np.zeros(0))
+    dt = np.diff(g.t)
+    dp = lla_diff_to_ned(g.lla[1:], g.lla[:-1])
+    v = 0.5 * (g.vel_n[1:] + g.vel_n[:-1])  # NaN where a fix has no velocity
+    speed2 = np.sum(v * v, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tau = dt - np.sum(dp * v, axis=1) / speed2
+        speed = np.sqrt(speed2)
+        sig_p = np.sqrt(np.sum(g.pos_sigma_n[1:] ** 2 + g.pos_sigma_n[:-1] ** 2, axis=1) / 3.0)
+        sig_v = np.sqrt(np.sum(g.vel_sigma_n[1:] ** 2 + g.vel_sigma_n[:-1] ** 2, axis=1) / 6.0)
+        sig_tau = np.hypot(sig_p, sig_v * dt) / speed
+        ok = (speed >= MIN_SPEED_MPS) & (dt <= MAX_INTERVAL_S) & np.isfinite(tau)
+        jump = ok & (np.abs(tau) >= MIN_JUMP_S) & (np.abs(tau) > SIGMAS * sig_tau)
+    return TimeTagJumps(t=np.asarray(g.t[1:][jump]), jump_s=tau[jump])
+
+
+def time_tag_warning(j: TimeTagJumps) -> str | None:
+    """One line for run.json, or None."""
+    if j.t.size == 0:
+        return None
+    i = int(np.argmax(np.abs(j.jump_s)))
+    return (f"GNSS time tags: {j.t.size} apparent jumps >= {MIN_JUMP_S:g} s (fix-to-fix displacement "
+            f"against the Doppler velocity), largest {j.jump_s[i]:+.3f} s at t={j.t[i]:.3f} s")

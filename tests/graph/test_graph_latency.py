@@ -1,0 +1,75 @@
+"""The estimated GNSS latency: its factors' Jacobians against central differences, and a
+constant latency of a simulated flight (the simulator's ``[gnss] latency_s``) recovered."""
+
+import dataclasses
+from pathlib import Path
+
+import gtsam
+import numpy as np
+import pytest
+
+from graph_numdiff import check_factor
+from slamnav import frames
+from slamnav.config import default_config
+from slamnav.errors import EstimatorError
+from slamnav.estimator import get_estimator
+from slamnav.graph import latency as lat
+from slamnav.graph.keys import V, X
+from slamnav.sim import loads_scenario, simulate
+
+REPO = Path(__file__).resolve().parents[2]
+ARM = np.array([0.4, 0.0, -0.3])
+
+
+def _values(rng, tau=0.2):
+    v = gtsam.Values()
+    v.insert(X(3), gtsam.Pose3(gtsam.Rot3(frames.so3_exp(rng.normal(0, 0.7, 3))), rng.normal(0, 50, 3)))
+    v.insert(V(3), rng.normal(0, 20, 3))
+    v.insert(lat.D, np.array([tau]))
+    return v
+
+
+def test_latency_factors_jacobians():
+    rng = np.random.default_rng(4)
+    vals = _values(rng)
+    cov = np.diag([1.0, 2.0, 4.0])
+    check_factor(lat.latency_position_factor(3, rng.normal(0, 50, 3), gtsam.noiseModel.Gaussian.Covariance(cov), ARM), vals)
+    check_factor(lat.latency_velocity_factor(3, rng.normal(0, 20, 3), gtsam.noiseModel.Gaussian.Covariance(cov * 0.01),
+                                             rng.normal(0, 3, 3)), vals)
+
+
+def test_latency_position_factor_is_zero_at_the_delayed_antenna():
+    rng = np.random.default_rng(5)
+    vals = _values(rng, tau=0.25)
+    pose, v = vals.atPose3(X(3)), vals.atVector(V(3))
+    z = pose.translation() + pose.rotation().matrix() @ ARM - 0.25 * v
+    f = lat.latency_position_factor(3, z, gtsam.noiseModel.Isotropic.Sigma(3, 1.0), ARM)
+    np.testing.assert_allclose(f.unwhitenedError(vals), 0.0, atol=1e-9)
+
+
+def _flight(latency_s):
+    txt = (REPO / "datasets" / "paper_uav.toml").read_text()
+    txt = txt.replace("[gnss]\n", f"[gnss]\nlatency_s = {latency_s}\n", 1)
+    return simulate(loads_scenario(txt), seed=0, duration_s=120.0)
+
+
+def _cfg(**graph):
+    c = default_config()
+    return dataclasses.replace(c, graph=dataclasses.replace(c.graph, **graph))
+
+
+@pytest.mark.parametrize("latency_s", [0.0, 0.2])
+def test_a_constant_latency_is_recovered_within_20_ms(latency_s):
+    log = _flight(latency_s)
+    r = get_estimator("batch").run(log, _cfg(estimate_gnss_latency=True))
+    v = r.diagnostics.values
+    assert abs(v["gnss_latency_s"] - latency_s) <= 0.020
+    assert 0.0 < v["gnss_latency_sigma_s"] < 0.02
+    assert abs(v["gnss_latency_s"] - latency_s) <= 4.0 * v["gnss_latency_sigma_s"]
+
+
+def test_online_solvers_refuse_the_latency_variable():
+    log = _flight(0.0)
+    for name in ("isam2", "fixed-lag"):
+        with pytest.raises(EstimatorError, match="batch only"):
+            get_estimator(name).run(log, _cfg(estimate_gnss_latency=True))
