@@ -1,4 +1,5 @@
-"""Factor and noise builders (all C++ factors; no Python CustomFactor).
+"""Factor and noise builders (all C++ factors; no Python CustomFactor -- the opt-in GNSS
+latency of :mod:`.latency` is the one exception).
 
 Frames: poses are body FRD -> n0, velocities in n0 (see :mod:`slamnav.graph.tangent`). GTSAM's
 Pose3 tangent is ``[dtheta_b, dp_b]`` (rotation first, both in the body frame), so nav-frame
