@@ -21,7 +21,7 @@ from ..types import FlightLog
 from . import batch as bt
 from .batch_outliers import outlier_fixes, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
-from .latency import latency_estimate
+from .latency import latency_estimate, latency_warning
 from .landmark_factors import LandmarkBuilder, landmark_epochs
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
@@ -88,6 +88,10 @@ class BatchEstimator:
         if cfg.estimate_gnss_latency:
             tau, sig = latency_estimate(res, marg)
             latency = {"gnss_latency_s": tau, "gnss_latency_sigma_s": sig}
+            w = latency_warning(tau, sig)
+            if w:
+                log_.warning("%s", w)
+                prob.warnings.append(w)
         traj = to_trajectory(prob.frame, states, prob.seg, log.imu, label="batch")
         used = {id(r.factor) for r in prob.gnss_records if r.k not in outliers}
         series = gnss_series(prob.gnss_records, states, prob.kf_t, prob.lever_arm_b, cfg,

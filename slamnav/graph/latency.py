@@ -73,3 +73,15 @@ def latency_estimate(values: gtsam.Values, marginals=None) -> tuple[float, float
         return tau, float(np.sqrt(marginals.marginalCovariance(D)[0, 0]))
     except RuntimeError:
         return tau, float("nan")
+
+
+#: an estimated latency is reported as a warning beyond this (s) and 3 sigma
+WARN_LATENCY_S = 0.02
+
+
+def latency_warning(tau: float, sigma: float) -> str | None:
+    """One line for run.json when the estimated latency is significant, else None."""
+    if not (abs(tau) > WARN_LATENCY_S and (not np.isfinite(sigma) or abs(tau) > 3.0 * sigma)):
+        return None
+    return (f"GNSS latency: the fixes are {tau:+.3f} s (1-sigma {sigma:.3f} s) late against the "
+            f"IMU; compensate with [gnss] time_offset_s = {-tau:.3f}")

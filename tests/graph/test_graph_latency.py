@@ -66,6 +66,10 @@ def test_a_constant_latency_is_recovered_within_20_ms(latency_s):
     assert abs(v["gnss_latency_s"] - latency_s) <= 0.020
     assert 0.0 < v["gnss_latency_sigma_s"] < 0.02
     assert abs(v["gnss_latency_s"] - latency_s) <= 4.0 * v["gnss_latency_sigma_s"]
+    late = [w for w in r.diagnostics.warnings if w.startswith("GNSS latency")]
+    assert len(late) == (1 if latency_s > 0 else 0)
+    if late:
+        assert "time_offset_s = -0.2" in late[0]
 
 
 def test_online_solvers_refuse_the_latency_variable():
