@@ -134,6 +134,39 @@ def _accelerations(log: FlightLog, seg: ImuSegments, frame: TangentFrame, Rs: np
     return np.array([R @ f + frame.gravity_n0(p) for R, f, p in zip(Rs, f_k, ps)])
 
 
+def _gnss_factors(k: int, j: int, g: GnssN0, arm: np.ndarray, v_arm: np.ndarray, cfg: GraphConfig,
+                  a_n0: np.ndarray | None) -> list[GnssFactorRecord]:
+    """The position (and velocity) factor of fix ``j`` at keyframe ``k``, with the latency
+    variable (:mod:`.latency`) when ``a_n0`` (the keyframe's acceleration) is given."""
+    kern = (cfg.gnss_robust, cfg.gnss_robust_k)
+    if a_n0 is not None:
+        f = lat.latency_position_factor(k, g.p_ant_n0[j], fb.robust(fb.gaussian(g.pos_cov_n0[j]), *kern), arm)
+    else:
+        f = fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm, *kern)
+    out = [GnssFactorRecord(k, j, "pos", g.p_ant_n0[j], g.pos_cov_n0[j], f)]
+    if g.has_vel[j] and cfg.use_gnss_velocity:
+        z = g.v_ant_n0[j] - v_arm
+        if a_n0 is not None:
+            f = lat.latency_velocity_factor(k, z, fb.robust(fb.gaussian(g.vel_cov_n0[j]), *kern), a_n0)
+        else:
+            f = fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm, *kern)
+        out.append(GnssFactorRecord(k, j, "vel", z, g.vel_cov_n0[j], f))
+    return out
+
+
+def _fault_warnings(sat, gfix, imu_t: np.ndarray, counters: dict) -> list[str]:
+    """IMU saturation and GNSS time-tag jumps: counted in ``counters``, logged, returned as
+    one-line warnings."""
+    jumps = time_tag_jumps(gfix)
+    counters["imu_saturated_samples"] = sat.count
+    counters["gnss_time_jumps"] = int(jumps.t.size)
+    warnings = [w for w in (warning_text(sat, imu_t) if sat.count else None,
+                            time_tag_warning(jumps)) if w]
+    for w in warnings:
+        log_.warning("%s", w)
+    return warnings
+
+
 def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
     """The noise spec whose bias random walk the graph uses: the whole bias (turn-on and in-run,
     ``*_bias_total_sigma``) as the one Gauss-Markov sigma, i.e. the graph's bias model of before
@@ -351,7 +384,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         extra_values = extra_values or [gtsam.Values() for _ in range(K)]
         extra_values[0].insert(lat.D, np.zeros(1))
         facs[0].append(lat.latency_prior())
-        acc = _accelerations(log, seg, frame, Rs, ps)
+    acc = _accelerations(log, seg, frame, Rs, ps) if cfg.estimate_gnss_latency else None
     n_pos = n_vel = 0
     for k in range(K):
         if k > 0:
@@ -359,34 +392,15 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         j = fix[k]
         if j < 0:
             continue
-        if cfg.estimate_gnss_latency:
-            model = fb.robust(fb.gaussian(g.pos_cov_n0[j]), cfg.gnss_robust, cfg.gnss_robust_k)
-            facs[k].append(lat.latency_position_factor(k, g.p_ant_n0[j], model, arm))
-        else:
-            facs[k].append(fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm,
-                                                   cfg.gnss_robust, cfg.gnss_robust_k))
-        records.append(GnssFactorRecord(k, int(j), "pos", g.p_ant_n0[j], g.pos_cov_n0[j], facs[k][-1]))
+        v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
+        recs = _gnss_factors(k, int(j), g, arm, v_arm, cfg, acc[k] if acc is not None else None)
+        facs[k] += [r.factor for r in recs]
+        records += recs
         n_pos += 1
-        if g.has_vel[j] and cfg.use_gnss_velocity:
-            v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
-            z = g.v_ant_n0[j] - v_arm
-            if cfg.estimate_gnss_latency:
-                model = fb.robust(fb.gaussian(g.vel_cov_n0[j]), cfg.gnss_robust, cfg.gnss_robust_k)
-                facs[k].append(lat.latency_velocity_factor(k, z, model, acc[k]))
-            else:
-                facs[k].append(fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm,
-                                                       cfg.gnss_robust, cfg.gnss_robust_k))
-            records.append(GnssFactorRecord(k, int(j), "vel", z, g.vel_cov_n0[j], facs[k][-1]))
-            n_vel += 1
+        n_vel += len(recs) - 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
-                "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1,
-                "imu_saturated_samples": sat.count}
-    jumps = time_tag_jumps(gfix)
-    counters["gnss_time_jumps"] = int(jumps.t.size)
-    warnings = [w for w in (warning_text(sat, imu.t) if sat.count else None,
-                            time_tag_warning(jumps)) if w]
-    for w in warnings:
-        log_.warning("%s", w)
+                "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+    warnings = _fault_warnings(sat, gfix, imu.t, counters)
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
