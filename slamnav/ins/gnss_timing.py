@@ -5,7 +5,10 @@ velocity ``v`` says how much time really passed: ``dt_motion = (dp . v) / |v|^2`
 difference to the tag interval, ``tau_j = (t_j - t_{j-1}) - dt_motion``, is 0 for consistent
 tags (a data gap included: the displacement grows with it) and the size of the jump where the
 receiver's clock jumped. It is trusted only where ``|v| tau`` stands out of the fixes' position
-sigmas (``SIGMAS`` of the along-track noise) and the speed is at least ``MIN_SPEED_MPS``. A
+sigmas (``SIGMAS`` of the along-track noise, plus ``|dv| dt / 4`` for the path the mean
+velocity misses in a manoeuvre) and the speed is at least ``MIN_SPEED_MPS``; a position
+spike (multipath) is told apart by its cross-track part and by a neighbouring interval undoing
+it. A
 constant latency leaves every ``tau_j`` at 0 (position and velocity are both late): that needs
 the inertial prediction (``graph.estimate_gnss_latency``)."""
 
@@ -41,11 +44,25 @@ def time_tag_jumps(g: GnssFixes | None) -> TimeTagJumps:
     with np.errstate(invalid="ignore", divide="ignore"):
         tau = dt - np.sum(dp * v, axis=1) / speed2
         speed = np.sqrt(speed2)
-        sig_p = np.sqrt(np.sum(g.pos_sigma_n[1:] ** 2 + g.pos_sigma_n[:-1] ** 2, axis=1) / 3.0)
-        sig_v = np.sqrt(np.sum(g.vel_sigma_n[1:] ** 2 + g.vel_sigma_n[:-1] ** 2, axis=1) / 6.0)
-        sig_tau = np.hypot(sig_p, sig_v * dt) / speed
+        u2 = v * v / speed2[:, None]  # squared direction cosines of the track
+        sig_p = np.sqrt(np.sum(u2 * (g.pos_sigma_n[1:] ** 2 + g.pos_sigma_n[:-1] ** 2), axis=1))
+        sig_v = np.sqrt(np.sum(u2 * (g.vel_sigma_n[1:] ** 2 + g.vel_sigma_n[:-1] ** 2), axis=1) / 4.0)
+        # the mean of the end velocities misses the path when the velocity changes unevenly
+        # inside the interval (a walker's steps and turns): up to |dv| dt / 4
+        # over the time that really passed (the motion's, not the tags')
+        dt_m = np.clip(dt - tau, 0.0, dt)
+        sig_m = np.linalg.norm(g.vel_n[1:] - g.vel_n[:-1], axis=1) * dt_m / 4.0
+        sig_tau = np.sqrt(sig_p ** 2 + (sig_v * dt_m) ** 2 + sig_m ** 2) / speed
         ok = (speed >= MIN_SPEED_MPS) & (dt <= MAX_INTERVAL_S) & np.isfinite(tau)
         jump = ok & (np.abs(tau) >= MIN_JUMP_S) & (np.abs(tau) > SIGMAS * sig_tau)
+        # a position spike is not a clock jump: it also moves the fix across the track, and
+        # the neighbouring interval undoes it (tau_j + tau_j+-1 ~ 0); a jump leaves them clean
+        along = np.sum(dp * v, axis=1)[:, None] / speed2[:, None] * v
+        cross = np.linalg.norm(dp - along, axis=1)
+        jump &= cross <= np.maximum(0.5 * speed * np.abs(tau), SIGMAS * sig_p)
+        tau0 = np.where(ok, tau, 0.0)
+        for other in (np.r_[tau0[1:], 0.0], np.r_[0.0, tau0[:-1]]):  # next and previous interval
+            jump &= np.abs(tau + other) > 0.5 * np.abs(tau)
     return TimeTagJumps(t=np.asarray(g.t[1:][jump]), jump_s=tau[jump])
 
 

@@ -44,3 +44,14 @@ def test_standing_still_or_noisy_fixes_do_not_claim_a_jump():
     assert time_tag_jumps(shift_gnss_time(g, 50.0, 1.0)).t.size == 0
     g = _circle(np.random.default_rng(3), sigma=0.5)  # 0.2 s x 1.5 m/s is within the noise
     assert time_tag_jumps(shift_gnss_time(g, 50.0, 0.2)).t.size == 0
+
+
+def test_position_spikes_are_not_clock_jumps():
+    from slamnav.sim.nav_faults import random_spikes
+    rng = np.random.default_rng(4)
+    g = _circle(rng)
+    spiky, idx = random_spikes(g, rng, 6, 25.0, np.arange(20, 380))
+    assert idx.size == 6 and time_tag_jumps(spiky).t.size == 0
+    # and a real jump among the spikes is still found
+    j = time_tag_jumps(shift_gnss_time(spiky, g.t[idx[3]] + 1.3, 0.5))
+    assert j.t.size == 1 and j.jump_s[0] == pytest.approx(0.5, abs=0.05)
