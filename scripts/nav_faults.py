@@ -71,7 +71,9 @@ def window_max(tr, lg, times) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--walk", type=Path, default=shared_data_dir() / "rtklib_walk_0827")
+    in_repo = REPO / "datasets" / "real" / "rtklib_walk_0827"
+    ap.add_argument("--walk", type=Path, default=in_repo if (in_repo / "flight.toml").is_file()
+                    else shared_data_dir() / "rtklib_walk_0827")
     ap.add_argument("--est", nargs="+", default=["batch", "isam2", "fixed-lag", "ekf"])
     ap.add_argument("--faults", nargs="+", default=["spikes25", "spikes50", "burst", "clip", "timejump"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[0])
@@ -92,7 +94,7 @@ def main(argv=None) -> int:
                        "clean_max_h_m": window_max(clean[e], lg, times),
                        "counters": {k: v for k, v in d.counters.items()
                                     if "outlier" in k or "satur" in k or "reject" in k},
-                       "warnings": list(getattr(d, "warnings", ()))}
+                       "warnings": list(d.warnings)}
                 rows.append(row)
                 print(json.dumps(row))
     return 0
