@@ -77,3 +77,25 @@ def test_online_solvers_refuse_the_latency_variable():
     for name in ("isam2", "fixed-lag"):
         with pytest.raises(EstimatorError, match="batch only"):
             get_estimator(name).run(log, _cfg(estimate_gnss_latency=True))
+
+
+def test_latency_through_the_command_line(tmp_path):
+    """``slamnav simulate`` a flight whose fixes are 0.2 s late, ``slamnav run -e batch`` with
+    ``[graph] estimate_gnss_latency = true``: the estimate and the warning are in run.json."""
+    import json
+    import subprocess
+    import sys
+    txt = (REPO / "datasets" / "paper_uav.toml").read_text().replace("[gnss]\n", "[gnss]\nlatency_s = 0.2\n", 1)
+    (tmp_path / "late.toml").write_text(txt)
+    (tmp_path / "cfg.toml").write_text("[graph]\nestimate_gnss_latency = true\n")
+
+    def slamnav(*args):
+        p = subprocess.run([sys.executable, "-m", "slamnav", *map(str, args)], capture_output=True,
+                           text=True, cwd=REPO, timeout=600)
+        assert p.returncode == 0, p.stderr
+    slamnav("simulate", tmp_path / "late.toml", "--out", tmp_path / "sim", "--duration", 120)
+    slamnav("run", tmp_path / "sim" / "flight.h5", "-e", "batch", "--out", tmp_path / "out",
+            "--config", tmp_path / "cfg.toml")
+    run = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert abs(run["values"]["gnss_latency_s"] - 0.2) <= 0.020
+    assert any(w.startswith("GNSS latency") for w in run["warnings"])
