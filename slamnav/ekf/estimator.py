@@ -24,6 +24,8 @@ from ..frames import euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
 from ..ins.alignment import Alignment, coarse_alignment
 from ..ins.mechanization import increments_from_rates
 from ..ins.standstill import StillThresholds, detect_standstills
+from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
+from ..ins.saturation import ImuRange, detect_saturation, per_sample_sigmas, warning_text
 from ..progress import NULL_PROGRESS, Progress
 from ..types import FlightLog, Trajectory
 from .filter import ForwardResult, run_forward
@@ -65,14 +67,22 @@ class EkfEstimator:
             max_speed_mps=cfg.standstill_max_speed_mps))
         align = initial_state(t, gyro, accel, gnss, meta, config, stills)
         dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
+        sat = detect_saturation(gyro, accel, ImuRange.from_extra(meta.extra))
+        jumps = time_tag_jumps(gnss)
+        warnings = [w for w in (warning_text(sat, t) if sat.count else None,
+                                time_tag_warning(jumps)) if w]
+        for w in warnings:
+            log.warning("%s", w)
         zs = (StandstillUpdater(t, dth, dvel, dt, stills, align.k0, align.static_span, cfg, layout)
               if cfg.standstill_updates else None)
         vehicle = VehicleSpec.from_extra(meta.extra)
         nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
                if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
         fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
-                          zs, nhc)
+                          zs, nhc, per_sample_sigmas(sat, dt) if sat.count else None)
         counters.update(fwd.counters)
+        counters["imu_saturated_samples"] = sat.count
+        counters["gnss_time_jumps"] = int(jumps.t.size)
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events
         traj_f = _trajectory(t, fwd, layout, cfg, label=f"{self.name}-forward" if self.smooth else self.name)
         extra = {}
@@ -93,7 +103,8 @@ class EkfEstimator:
             edges = np.array([(x, y) for s in stills for x, y in ((s.t_start, 1.0), (s.t_end, 0.0))])
             ser["standstill"] = TimeSeries(edges[:, 0], edges[:, 1], ("still",), "")
         diag = RunDiagnostics(counters=counters, values=values, series=ser, events=events,
-                              standstills=tuple((s.t_start, s.t_end) for s in stills))
+                              standstills=tuple((s.t_start, s.t_end) for s in stills),
+                              warnings=warnings)
         note = (f"IMU rate ({values['imu_rate_hz']:.1f} Hz) from the alignment epoch t="
                 f"{t[align.k0]:.3f} s; sigmas per covariance step ({cfg.cov_rate_hz:g} Hz)")
         return RunResult(self.name, traj, None, extra, diag, note)

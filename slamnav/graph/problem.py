@@ -21,13 +21,15 @@ import numpy as np
 
 from .. import frames
 from ..errors import EstimatorError
+from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
+from ..ins.saturation import ImuRange, detect_saturation, warning_text
 from ..types import FlightLog, ImuNoiseSpec
-from . import alignment, factors as fb, imu_calibration as ic
+from . import alignment, factors as fb, imu_calibration as ic, latency as lat
 from .config import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
                    gnss_in_frame, velocity_near)
 from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,
-                  preintegrate_const_bias, unmodelled_bias_var)
+                  preintegrate_const_bias, saturation_white_var, unmodelled_bias_var)
 from .keyframes import ImuSegments, select_keyframes, split_imu
 from .standstill_factors import standstill_factors
 from .tangent import TangentFrame
@@ -49,6 +51,7 @@ class GnssFactorRecord:
     kind: str  #: "pos" | "vel"
     z_n0: np.ndarray  #: measured (antenna position, or body velocity after the arm term)
     cov_n0: np.ndarray
+    factor: object = None  #: the gtsam factor in ``GraphProblem.factors[k]``
 
 
 @dataclass(eq=False)
@@ -72,6 +75,8 @@ class GraphProblem:
     extra_values: list = field(default_factory=list)
     #: (t_start, t_end) of the standstills given zero-velocity / zero-motion factors
     standstills: tuple = ()
+    #: one-line warnings for run.json (IMU saturation, GNSS time tags)
+    warnings: list = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -121,6 +126,49 @@ def interval_means(log: FlightLog, seg: ImuSegments) -> tuple[np.ndarray, np.nda
     w_mean = np.add.reduceat(log.imu.gyro[seg.sample] * w, starts) / T[:, None]
     f_mean = np.add.reduceat(log.imu.accel[seg.sample] * w, starts) / T[:, None]
     return T, w_mean, f_mean
+
+
+def _accelerations(log: FlightLog, seg: ImuSegments, frame: TangentFrame, Rs: np.ndarray,
+                   ps: np.ndarray) -> np.ndarray:
+    """(K, 3) acceleration in n0 at each keyframe: the mean specific force of the interval
+    ending there (the first interval for k = 0) at the initial attitude, plus gravity (the
+    Coriolis term, ~1e-4 of the speed, left out)."""
+    _, _, f_mean = interval_means(log, seg)
+    f_k = np.vstack([f_mean[:1], f_mean])
+    return np.array([R @ f + frame.gravity_n0(p) for R, f, p in zip(Rs, f_k, ps)])
+
+
+def _gnss_factors(k: int, j: int, g: GnssN0, arm: np.ndarray, v_arm: np.ndarray, cfg: GraphConfig,
+                  a_n0: np.ndarray | None) -> list[GnssFactorRecord]:
+    """The position (and velocity) factor of fix ``j`` at keyframe ``k``, with the latency
+    variable (:mod:`.latency`) when ``a_n0`` (the keyframe's acceleration) is given."""
+    kern = (cfg.gnss_robust, cfg.gnss_robust_k)
+    if a_n0 is not None:
+        f = lat.latency_position_factor(k, g.p_ant_n0[j], fb.robust(fb.gaussian(g.pos_cov_n0[j]), *kern), arm)
+    else:
+        f = fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm, *kern)
+    out = [GnssFactorRecord(k, j, "pos", g.p_ant_n0[j], g.pos_cov_n0[j], f)]
+    if g.has_vel[j] and cfg.use_gnss_velocity:
+        z = g.v_ant_n0[j] - v_arm
+        if a_n0 is not None:
+            f = lat.latency_velocity_factor(k, z, fb.robust(fb.gaussian(g.vel_cov_n0[j]), *kern), a_n0)
+        else:
+            f = fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm, *kern)
+        out.append(GnssFactorRecord(k, j, "vel", z, g.vel_cov_n0[j], f))
+    return out
+
+
+def _fault_warnings(sat, gfix, imu_t: np.ndarray, counters: dict) -> list[str]:
+    """IMU saturation and GNSS time-tag jumps: counted in ``counters``, logged, returned as
+    one-line warnings."""
+    jumps = time_tag_jumps(gfix)
+    counters["imu_saturated_samples"] = sat.count
+    counters["gnss_time_jumps"] = int(jumps.t.size)
+    warnings = [w for w in (warning_text(sat, imu_t) if sat.count else None,
+                            time_tag_warning(jumps)) if w]
+    for w in warnings:
+        log_.warning("%s", w)
+    return warnings
 
 
 def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
@@ -240,6 +288,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     K = kf_t.size
     R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
     extra = unmodelled_bias_densities(log, seg, kf_t, cfg)
+    sat = detect_saturation(imu.gyro, imu.accel, ImuRange.from_extra(log.meta.extra))
     calib = cfg.estimate_imu_scale_misalignment
     integrate = preintegrate_const_bias if calib else preintegrate
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
@@ -270,11 +319,15 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                 # one parameter object per gravity vector, shared by the intervals that use it
                 params = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
             p_k = params
-            if extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any()):
-                p_k = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
-                                  extra[0][k - 1], extra[1][k - 1])
             s = slice(seg.start[k - 1], seg.start[k])
             smp = seg.sample[s]
+            q_g = saturation_white_var(seg.dt[s], sat.gyro[smp], sat.gyro_rail)
+            q_a = saturation_white_var(seg.dt[s], sat.accel[smp], sat.accel_rail)
+            ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
+            if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
+                p_k = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
+                                  extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
+                                  q_g, q_a)
             pim = integrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
             pims.append(pim)
             state = pim.predict(state, zero)
@@ -338,6 +391,11 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)
     else:
         facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
+    if cfg.estimate_gnss_latency:
+        extra_values = extra_values or [gtsam.Values() for _ in range(K)]
+        extra_values[0].insert(lat.D, np.zeros(1))
+        facs[0].append(lat.latency_prior())
+    acc = _accelerations(log, seg, frame, Rs, ps) if cfg.estimate_gnss_latency else None
     n_pos = n_vel = 0
     for k in range(K):
         if k > 0:
@@ -345,17 +403,12 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         j = fix[k]
         if j < 0:
             continue
-        facs[k].append(fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm,
-                                               cfg.gnss_robust, cfg.gnss_robust_k))
-        records.append(GnssFactorRecord(k, int(j), "pos", g.p_ant_n0[j], g.pos_cov_n0[j]))
+        v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
+        recs = _gnss_factors(k, int(j), g, arm, v_arm, cfg, acc[k] if acc is not None else None)
+        facs[k] += [r.factor for r in recs]
+        records += recs
         n_pos += 1
-        if g.has_vel[j] and cfg.use_gnss_velocity:
-            v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
-            z = g.v_ant_n0[j] - v_arm
-            facs[k].append(fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm,
-                                                   cfg.gnss_robust, cfg.gnss_robust_k))
-            records.append(GnssFactorRecord(k, int(j), "vel", z, g.vel_cov_n0[j]))
-            n_vel += 1
+        n_vel += len(recs) - 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
     stills = ()
@@ -365,9 +418,10 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         for k, fl in still_f.items():
             facs[k].extend(fl)
         counters.update(still_c)
+    warnings = _fault_warnings(sat, gfix, imu.t, counters)
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
                         gnss_records=records, counters=counters, events=events,
-                        extra_values=extra_values,
+                        extra_values=extra_values, warnings=warnings,
                         standstills=tuple((s.t_start, s.t_end) for s in stills))
