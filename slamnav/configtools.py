@@ -122,15 +122,13 @@ def to_dict(obj) -> dict:
 
 def read_text(path: str | Path) -> str:
     """The text of a configuration/scenario file; a missing or unreadable file is a ConfigError."""
+    from .io.inputs import MAX_CONFIG_BYTES, read_regular_bytes
     p = Path(path)
+    raw = read_regular_bytes(p, MAX_CONFIG_BYTES, lambda msg, q: ConfigError(msg, source=q))
     try:
-        return p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("file not found", source=p) from None
+        return raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError("not a UTF-8 text file", source=p) from None
-    except OSError as e:
-        raise ConfigError(f"cannot read: {e.strerror}", source=p) from None
 
 
 def load_toml(path: str | Path) -> dict:

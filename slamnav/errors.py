@@ -75,3 +75,12 @@ class UnknownEstimatorError(SlamnavError):
 
 class NotBuiltError(SlamnavError):
     """A feature that is part of the contract but not implemented in this build."""
+
+
+class OutputError(SlamnavError):
+    """An output path cannot be written (an existing file where a folder is wanted, no
+    permission, disk full, ...). Names the path and the operating system's reason."""
+
+    def __init__(self, message: str, *, path: str | Path | None = None):
+        self.path = str(path) if path is not None else None
+        super().__init__(f"{self.path}: {message}" if self.path is not None else message)

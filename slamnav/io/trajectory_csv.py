@@ -24,6 +24,7 @@ from ..types import G0_STD, Trajectory
 from .atomic import atomic_path
 from .float_parse import parse_csv_floats
 from .float_text import format_g17
+from .inputs import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
                 "yaw_deg")
@@ -77,6 +78,7 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
     :func:`slamnav.io.float_parse.parse_csv_floats` (~7x faster than ``np.loadtxt``, the same
     correctly rounded values)."""
     path = Path(path)
+    check_regular_file(path, MAX_TEXT_LOG_BYTES, log_format_error)
     try:
         with open(path, "rb") as fh:
             header = fh.readline().decode("utf-8")

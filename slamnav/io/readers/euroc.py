@@ -18,14 +18,17 @@ import numpy as np
 
 from ...errors import LogFormatError
 from .streams import CLOCK_GPST, ImuStream, ReadOptions, check_imu_units, check_increasing
-from .text import iter_data_lines, parse_floats, read_lines, split_fields
+from .text import iter_data_lines, parse_floats, parse_text_file, split_fields
 
 NS = 1_000_000_000
 
 
 def read_euroc_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:
     path = Path(path)
-    lines = read_lines(path)
+    return parse_text_file(path, lambda lines: _euroc_imu(path, lines, opts))
+
+
+def _euroc_imu(path: Path, lines: list[str], opts: ReadOptions) -> ImuStream:
     nums, whole, frac, vals = [], [], [], []
     for lineno, s in iter_data_lines(lines, ("#",)):
         f = split_fields(s, ",")

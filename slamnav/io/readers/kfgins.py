@@ -24,7 +24,7 @@ from .gpstime import SECONDS_PER_WEEK
 from .streams import (CLOCK_GPST, GnssStream, ImuStream, ReadOptions, check_gnss_units,
                       check_imu_units, check_increasing, check_latlon_range, check_time_range,
                       split_float_epoch)
-from .text import numeric_table, read_lines
+from .text import numeric_table, parse_text_file
 
 CLOCK_SOW = "gps-seconds-of-week"
 
@@ -50,7 +50,10 @@ def _clock(t: np.ndarray, opts: ReadOptions, path) -> tuple[int, np.ndarray, str
 
 def read_kfgins_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:
     path = Path(path)
-    lines = read_lines(path)
+    return parse_text_file(path, lambda lines: _kfgins_imu(path, lines, opts))
+
+
+def _kfgins_imu(path: Path, lines: list[str], opts: ReadOptions) -> ImuStream:
     nums, data = numeric_table(path, lines, ncols=7, sep=_sep(lines), min_rows=3)
     check_time_range(data[:, 0], path, nums)
     keep = check_increasing(data[:, 0], nums, path, drop_duplicates=True)
@@ -73,7 +76,10 @@ def read_kfgins_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuS
 
 def read_kfgins_gnss(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssStream:
     path = Path(path)
-    lines = read_lines(path)
+    return parse_text_file(path, lambda lines: _kfgins_gnss(path, lines, opts))
+
+
+def _kfgins_gnss(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     nums, data = numeric_table(path, lines, ncols=(7, 13), sep=_sep(lines))
     check_time_range(data[:, 0], path, nums)
     for k in range(len(data)):

@@ -25,7 +25,7 @@ from ...errors import LogFormatError
 from ...geo import enu_to_lla
 from .streams import (GnssStream, ImuStream, ReadOptions, check_imu_units, check_increasing,
                       check_time_range, split_float_epoch)
-from .text import numeric_table, read_lines
+from .text import numeric_table, parse_text_file
 
 CLOCK_KITTI = "kitti-gtsam-seconds"
 DEFAULT_ORIGIN_LLA_DEG = (49.011, 8.424, 112.0)
@@ -43,7 +43,10 @@ def _skip_header(lines: list[str], path, starts: str) -> int:
 
 def read_kitti_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:
     path = Path(path)
-    lines = read_lines(path)
+    return parse_text_file(path, lambda lines: _kitti_imu(path, lines, opts))
+
+
+def _kitti_imu(path: Path, lines: list[str], opts: ReadOptions) -> ImuStream:
     start = _skip_header(lines, path, "Time")
     nums, data = numeric_table(path, lines, ncols=8, sep=None, start=start, min_rows=2)
     check_time_range(data[:, 0], path, nums)
@@ -58,7 +61,10 @@ def read_kitti_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuSt
 
 def read_kitti_gnss(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssStream:
     path = Path(path)
-    lines = read_lines(path)
+    return parse_text_file(path, lambda lines: _kitti_gnss(path, lines, opts))
+
+
+def _kitti_gnss(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     start = _skip_header(lines, path, "Time")
     nums, data = numeric_table(path, lines, ncols=4, sep=",", start=start)
     check_time_range(data[:, 0], path, nums)

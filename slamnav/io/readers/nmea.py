@@ -29,7 +29,7 @@ from ...errors import LogFormatError
 from . import gpstime
 from .streams import (CLOCK_GPST, GnssStream, ReadOptions, check_gnss_units, check_increasing,
                       check_latlon_range, split_epoch)
-from .text import iter_data_lines, read_lines
+from .text import iter_data_lines, parse_text_file
 
 log = logging.getLogger(__name__)
 
@@ -77,10 +77,13 @@ def _num(v: str, what: str, path, line) -> float:
 
 
 def read_nmea(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssStream:
+    path = Path(path)
+    return parse_text_file(path, lambda lines: _nmea(path, lines, opts))
+
+
+def _nmea(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     import pynmea2
 
-    path = Path(path)
-    lines = read_lines(path)
     dates: list[tuple[int, int]] = []  # (line, days since the GPS epoch)
     ggas: list[tuple[int, int, float, float, float, float, int, bool]] = []
     gst: dict[int, tuple[float, float, float]] = {}

@@ -28,7 +28,7 @@ from ...errors import LogFormatError
 from . import gpstime
 from .streams import (CLOCK_GPST, GnssStream, ReadOptions, check_gnss_units, check_increasing,
                       check_latlon_range)
-from .text import iter_data_lines, parse_floats, read_lines
+from .text import iter_data_lines, parse_floats, parse_text_file
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +87,10 @@ def _time(tok0: str, tok1: str, tsys: str, path, line: int) -> tuple[int, float]
 
 def read_rtklib_pos(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssStream:
     path = Path(path)
-    lines = read_lines(path)
+    return parse_text_file(path, lambda lines: _rtklib_pos(path, lines, opts))
+
+
+def _rtklib_pos(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     tsys, cols, geodetic = _header(lines, path)
     if tsys is None:
         tsys = "GPST"

@@ -1,40 +1,63 @@
 """Line-numbered reading of numeric text tables (CSV or whitespace separated).
 
 Every malformed row becomes a :class:`LogFormatError` naming the file and its 1-based line;
-non-finite numbers (``nan``, ``inf``) are malformed too: nothing else escapes.
+non-finite numbers (``nan``, ``inf``) are malformed too: nothing else escapes. Every text reader
+reads through :func:`parse_text_file`: regular files only, with a size guard, and an incomplete
+last line (no newline) that the reader refuses is warned about and dropped.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator, TypeVar
 
 import numpy as np
 
 from ...errors import LogFormatError
+from ..inputs import MAX_TEXT_LOG_BYTES, log_format_error, read_regular_bytes
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 
-def read_lines(path: str | Path) -> list[str]:
-    """All lines of a text file (UTF-8, BOM tolerated); missing, unreadable or binary files
-    raise LogFormatError."""
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise LogFormatError("file not found", path=p) from None
-    except IsADirectoryError:
-        raise LogFormatError("is a folder, not a file", path=p) from None
-    except OSError as e:
-        raise LogFormatError(f"cannot read: {e.strerror}", path=p) from None
+def _decode(raw: bytes, p: Path) -> str:
     if b"\x00" in raw:
         raise LogFormatError("binary data (NUL bytes) in a text log", path=p)
     try:
-        text = raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = raw[: e.start].count(b"\n") + 1
         raise LogFormatError("not UTF-8 text", path=p, line=line) from None
-    return text.splitlines()
+
+
+def read_lines(path: str | Path) -> list[str]:
+    """All lines of a text file (UTF-8, BOM tolerated); missing, unreadable, non-regular (a
+    device, a pipe), oversized or binary files raise LogFormatError."""
+    p = Path(path)
+    return _decode(read_regular_bytes(p, MAX_TEXT_LOG_BYTES, log_format_error), p).splitlines()
+
+
+def parse_text_file(path: str | Path, parse: Callable[[list[str]], T]) -> T:
+    """``parse(lines)`` of the text file ``path``: the entry point of every text reader.
+
+    Regular files only, with the size guard of :func:`read_lines`. A logger killed mid-line
+    leaves a last line without its newline; when ``parse`` refuses exactly that line, the line is
+    dropped with a logged warning and the rest of the log is parsed again. Any other malformed
+    line is an error as before."""
+    p = Path(path)
+    raw = read_regular_bytes(p, MAX_TEXT_LOG_BYTES, log_format_error)
+    lines = _decode(raw, p).splitlines()
+    try:
+        return parse(lines)
+    except LogFormatError as e:
+        unterminated = bool(raw) and not raw.endswith((b"\n", b"\r"))
+        if not (unterminated and e.line == len(lines) and e.path == str(p)):
+            raise
+        log.warning("%s:%d: last line is incomplete (no newline: the logger stopped mid-line; "
+                    "%s); dropped", p, e.line, str(e).split(": ", 1)[-1][:80])
+        return parse(lines[:-1])
 
 
 def iter_data_lines(lines: list[str], comment: tuple[str, ...] = ("#", "%")) -> Iterator[tuple[int, str]]:

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import LogFormatError
+from ..inputs import MAX_BINARY_LOG_BYTES, check_regular_file, log_format_error
 from .gpstime import gps_minus_utc
 from .streams import (CLOCK_GPST, GnssStream, ImuStream, ReadOptions, check_gnss_units,
                       check_imu_units)
@@ -73,14 +74,8 @@ def _parse(path: str, mtime_ns: int, size: int) -> dict:
 
 
 def _topics(path: Path) -> dict:
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise LogFormatError("file not found", path=path) from None
-    except OSError as e:
-        raise LogFormatError(f"cannot read: {e.strerror}", path=path) from None
-    if not path.is_file():
-        raise LogFormatError("not a file", path=path)
+    check_regular_file(path, MAX_BINARY_LOG_BYTES, log_format_error)
+    st = os.stat(path)
     return _parse(str(path), st.st_mtime_ns, st.st_size)
 
 
