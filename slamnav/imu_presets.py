@@ -78,12 +78,43 @@ PRESETS = MappingProxyType({
 })
 
 
+#: plausible range of each explicit noise key, (low, high, low allowed): far wider than any real
+#: IMU (the worst consumer MEMS sit two decades inside), narrow enough that a typo (0, 1e308, a
+#: value in the wrong unit by 1e6) is refused before it overflows a covariance
+PLAUSIBLE = MappingProxyType({
+    "gyro_arw_deg_per_sqrt_h": (0.0, 100.0, False),
+    "accel_vrw_mps_per_sqrt_h": (0.0, 100.0, False),
+    "gyro_bias_sigma_deg_per_h": (0.0, 1e5, False),
+    "accel_bias_sigma_mg": (0.0, 1000.0, False),
+    "bias_corr_time_s": (1.0, 1e9, True),
+    "gyro_scale_sigma_ppm": (0.0, 1e5, True),
+    "accel_scale_sigma_ppm": (0.0, 1e5, True),
+    "gyro_bias_turn_on_deg_per_h": (0.0, 1e5, True),
+    "accel_bias_turn_on_mg": (0.0, 1000.0, True),
+    "gyro_misalign_sigma_mrad": (0.0, 100.0, True),
+    "accel_misalign_sigma_mrad": (0.0, 100.0, True),
+})
+
+
+def check_noise_value(key: str, value: float, *, source: str | None = None) -> None:
+    """Raise ConfigError naming ``key`` unless ``value`` is in its :data:`PLAUSIBLE` range.
+    ``bias_corr_time_s = inf`` is accepted: a random-walk bias."""
+    lo, hi, lo_ok = PLAUSIBLE[key]
+    if key == "bias_corr_time_s" and value == math.inf:
+        return
+    if not (math.isfinite(value) and (value >= lo if lo_ok else value > lo) and value <= hi):
+        extra = " or inf (random walk)" if key == "bias_corr_time_s" else ""
+        raise ConfigError(f"{key} must be {'>=' if lo_ok else '>'} {lo:g} and <= {hi:g}{extra} "
+                          f"(a plausible IMU), got {value:g}", source=source, key=key)
+
+
 def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
     """Build an :class:`ImuNoiseSpec` from ``{"preset": NAME, <explicit keys>...}``.
 
     Explicit keys override the preset; with no preset every key except :data:`OPTIONAL_KEYS`
-    must be given. Unknown keys, unknown presets and negative or non-finite values raise
-    :class:`ConfigError` naming the key."""
+    must be given. Unknown keys, unknown presets and values outside :data:`PLAUSIBLE` (0 for a
+    noise density or bias sigma, negative, non-finite, absurdly large) raise :class:`ConfigError`
+    naming the key."""
     spec = dict(spec)
     preset = spec.pop("preset", None)
     for k in spec:
@@ -106,8 +137,7 @@ def noise_from_spec(spec: dict, *, source: str | None = None) -> ImuNoiseSpec:
         raise ConfigError(f"IMU noise misses {', '.join(missing)} and names no preset",
                           source=source, key=missing[0])
     for k, v in values.items():
-        if not math.isfinite(v) or v < 0 or (k == "bias_corr_time_s" and v <= 0):
-            raise ConfigError(f"{k} must be a finite positive number, got {v}", source=source, key=k)
+        check_noise_value(k, v, source=source)
     return ImuNoiseSpec.from_boundary_units(**values, preset=preset)
 
 

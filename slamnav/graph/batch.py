@@ -32,12 +32,17 @@ class SolveReport:
     events: list[str] = field(default_factory=list)
 
 
+#: LM stops when an iteration lowers the error by less than this (relative, absolute)
+REL_TOL = 1e-6
+ABS_TOL = 1e-6
+
+
 def _lm(graph, init, factorization: str, max_it: int):
     p = gtsam.LevenbergMarquardtParams()
     p.setMaxIterations(max_it)
     p.setLinearSolverType("MULTIFRONTAL_QR" if factorization == "QR" else "MULTIFRONTAL_CHOLESKY")
-    p.setRelativeErrorTol(1e-6)
-    p.setAbsoluteErrorTol(1e-6)
+    p.setRelativeErrorTol(REL_TOL)
+    p.setAbsoluteErrorTol(ABS_TOL)
     opt = gtsam.LevenbergMarquardtOptimizer(graph, init, p)
     res = opt.optimize()
     return res, opt.iterations(), opt.error()
@@ -63,9 +68,48 @@ def optimize(graph: gtsam.NonlinearFactorGraph, init: gtsam.Values, first: str, 
             log_.warning("LM %s failed near %s; falling back", fac, var)
             continue
         report.factorization, report.iterations, report.final_error = fac, it, err
+        improving = it >= max_it and _still_improving(graph, res, fac, err)
+        check_converged(it, graph.error(init), err, residual_dims(graph), improving, report)
         return res
     raise EstimatorError(f"Levenberg-Marquardt failed with both factorizations: the graph is "
                          f"under-constrained near {', '.join(report.unobservable) or '?'} ({last})")
+
+
+#: normalised error (2 x error / residual dimensions, ~1 for a model that fits) above which an
+#: LM run that never moved from its initial guess is refused as not a solution
+MAX_CHI2_PER_DIM_UNMOVED = 100.0
+
+
+def residual_dims(graph: gtsam.NonlinearFactorGraph) -> int:
+    return sum(graph.at(i).dim() for i in range(graph.size()) if graph.at(i) is not None)
+
+
+def _still_improving(graph, values, factorization: str, error: float) -> bool:
+    """One more LM iteration from ``values`` still lowers the error beyond LM's tolerance."""
+    _, _, err2 = _lm(graph, values, factorization, 1)
+    return error - err2 > REL_TOL * error + ABS_TOL
+
+
+def check_converged(iterations: int, error_start: float, error_end: float, dims: int,
+                    stopped_improving: bool, report: SolveReport) -> None:
+    """Refuse an LM "solution" that is its initial guess although the graph does not fit it (every
+    step was rejected: the noise model or the data are inconsistent); warn loudly, with the
+    reason, when LM stopped at its iteration limit while it was still improving
+    (``stopped_improving``)."""
+    chi2 = 2.0 * error_end / max(dims, 1)
+    if iterations == 0 and chi2 > MAX_CHI2_PER_DIM_UNMOVED:
+        raise EstimatorError(
+            f"Levenberg-Marquardt could not improve its initial guess (error {error_end:.4g}, "
+            f"{chi2:.3g} per residual where ~1 fits): every step was rejected, so the noise "
+            "model or the data are inconsistent (check the IMU noise spec and the GNSS sigmas); "
+            "the initial guess is not returned as a solution")
+    if stopped_improving:
+        msg = (f"Levenberg-Marquardt stopped at its iteration limit ({iterations}) before converging "
+               f"(error {error_start:.4g} -> {error_end:.4g}, {chi2:.3g} per residual where ~1 "
+               "fits): the solution may be far from the optimum; raise graph.lm_max_iterations "
+               "or check the noise model")
+        report.events.append(msg)
+        log_.warning("%s", msg)
 
 
 def _qr_marginals(graph, values):

@@ -120,24 +120,42 @@ def parse_manifest(path: str | Path) -> Manifest:
             raise ConfigError(f"format {sec.format!r} has no {stream} stream (formats with one: "
                               f"{', '.join(ok)})", source=path, key=f"{stream}.format")
         if not (math.isfinite(sec.time_offset_s) and abs(sec.time_offset_s) < 1e10):
-            raise ConfigError("must be finite seconds (|offset| < 1e10)", source=path,
-                              key=f"{stream}.time_offset_s")
-    g = m.gnss
-    if g is not None:
-        if not all(math.isfinite(x) for x in g.lever_arm_m):
-            raise ConfigError("must be finite", source=path, key="gnss.lever_arm_m")
-        for k in ("sigma_m", "vel_sigma_mps"):
-            v = getattr(g, k)
-            if v is not None and not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"must be > 0, got {v}", source=path, key=f"gnss.{k}")
-        if g.origin_lla is not None:
-            la, lo, h = g.origin_lla
-            if not (abs(la) <= 90 and abs(lo) <= 360 and math.isfinite(h)):
-                raise ConfigError("must be [lat_deg, lon_deg, h_m]", source=path,
-                                  key="gnss.origin_lla")
-        if not 1 <= g.max_q <= 7:
-            raise ConfigError("must be 1..7 (RTKLIB Q)", source=path, key="gnss.max_q")
+            raise manifest_error("must be finite seconds (|offset| < 1e10)", path,
+                                 f"{stream}.time_offset_s")
+    if m.gnss is not None:
+        _check_gnss_section(m.gnss, path)
     return m
+
+
+#: a GNSS antenna further than this from the IMU is a typo (or a unit error), not a vehicle
+MAX_LEVER_ARM_M = 100.0
+#: largest plausible default position / velocity 1-sigma of a fix (m, m/s)
+MAX_SIGMA_M = 1000.0
+MAX_VEL_SIGMA_MPS = 100.0
+
+
+def manifest_error(message: str, path: Path, key: str) -> ConfigError:
+    """A ConfigError naming the manifest, the line where ``key`` (dotted: ``gnss.sigma_m``) is
+    written when it can be found, and the key."""
+    section, _, leaf = key.rpartition(".")
+    line = _key_line(path, leaf, section)
+    return ConfigError(message, source=path if line is None else f"{path}:{line}", key=key)
+
+
+def _check_gnss_section(g: GnssSection, path: Path) -> None:
+    if not all(math.isfinite(x) and abs(x) < MAX_LEVER_ARM_M for x in g.lever_arm_m):
+        raise manifest_error(f"each component must be finite and below {MAX_LEVER_ARM_M:g} m in "
+                             f"magnitude, got {list(g.lever_arm_m)}", path, "gnss.lever_arm_m")
+    for k, hi in (("sigma_m", MAX_SIGMA_M), ("vel_sigma_mps", MAX_VEL_SIGMA_MPS)):
+        v = getattr(g, k)
+        if v is not None and not (math.isfinite(v) and 0 < v <= hi):
+            raise manifest_error(f"must be > 0 and <= {hi:g}, got {v:g}", path, f"gnss.{k}")
+    if g.origin_lla is not None:
+        la, lo, h = g.origin_lla
+        if not (abs(la) <= 90 and abs(lo) <= 360 and math.isfinite(h) and abs(h) < 1e5):
+            raise manifest_error("must be [lat_deg, lon_deg, h_m]", path, "gnss.origin_lla")
+    if not 1 <= g.max_q <= 7:
+        raise manifest_error("must be 1..7 (RTKLIB Q)", path, "gnss.max_q")
 
 
 def _resolve(base: Path, p: str) -> Path:
@@ -176,24 +194,22 @@ def _noise(sec: ImuSection, source) -> ImuNoiseSpec:
     try:
         return noise_from_spec(sec.noise)
     except ConfigError as e:
-        msg = str(e)
-        if e.key:
-            msg = msg.replace(f"[{e.key}] ", "", 1)
-        line = _key_line(source, e.key) if e.key else None
-        raise ConfigError(msg, source=source if line is None else f"{source}:{line}",
-                          key=f"imu.noise.{e.key}" if e.key else "imu.noise") from None
+        msg = str(e).replace(f"[{e.key}] ", "", 1) if e.key else str(e)
+        key = f"imu.noise.{e.key}" if e.key else "imu.noise"
+        raise manifest_error(msg, Path(source), key) from None
 
 
-def _key_line(path, key: str) -> int | None:
+def _key_line(path, key: str, section: str) -> int | None:
     """1-based line of the manifest where ``key = ...`` is written (the first such line after
-    ``[imu]``), or None when it cannot be found (e.g. a key the manifest leaves out)."""
+    ``[section]``), or None when it cannot be found (e.g. a key the manifest leaves out)."""
     import re
     try:
         lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
     except OSError:
         return None
     pat = re.compile(rf"(^|[{{,\s]){re.escape(key)}\s*=")
-    start = next((i for i, ln in enumerate(lines) if ln.strip() == "[imu]"), 0)
+    head = f"[{section.split('.')[0]}]"
+    start = next((i for i, ln in enumerate(lines) if ln.strip() == head), 0)
     for i in range(start, len(lines)):
         if pat.search(lines[i]):
             return i + 1
