@@ -1,8 +1,9 @@
 """The command line (INTERFACES.md "Commands"). The only module that prints to the user or exits.
 
 Heavy packages (gtsam, open3d, rerun, the estimators) are imported inside the commands, so
-``slamnav --help`` is fast. A :class:`~slamnav.errors.SlamnavError` becomes one line on stderr and
-exit status 2; Ctrl-C exits 130 without a traceback.
+``slamnav --help`` is fast. A :class:`~slamnav.errors.SlamnavError` or an ``OSError`` becomes one
+line on stderr and exit status 2; Ctrl-C exits 130 and SIGTERM 143 without a traceback (both
+unwind, so a run's temporary files are removed).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 
 EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 _state = {"quiet": False, "verbose": False}
 
@@ -55,9 +57,22 @@ def _user_errors(fn):
             return fn(*args, **kwargs)
         except SlamnavError as e:
             _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
+        except OSError as e:  # the environment (disk full, permissions), not a bug of slamnav
+            where = f"{e.filename}: " if e.filename else ""
+            _fail(f"{where}{e.strerror or e}")
+        except Terminated:
+            _fail("terminated", EXIT_TERMINATED)
         except KeyboardInterrupt:
             _fail("interrupted", EXIT_INTERRUPTED)
     return wrapper
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that a run cleans up as on Ctrl-C."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
 
 
 @app.callback()
@@ -113,6 +128,11 @@ def run(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate fold
     from .pipeline import run_path_to_dir
     s = run_path_to_dir(log, estimator, out, cfg, progress=_progress(), rerun_path=rerun)
     typer.echo(f"{estimator}: {s.wall_s:.2f} s; outputs in {s.out_dir}")
+    if s.warnings:
+        typer.echo(f"slamnav: {len(s.warnings)} warning(s), listed in {s.out_dir / 'run.json'}:",
+                   err=True)
+        for w in s.warnings:
+            typer.echo(f"  warning: {w}", err=True)
     if s.metrics:
         keys = ("pos_h_rmse_m", "pos_v_rmse_m", "vel_rmse_mps", "att_rmse_deg", "nees_mean", "map_rmse_m")
         typer.echo("  " + "  ".join(f"{k}={s.metrics[k]:.4g}" for k in keys
@@ -247,8 +267,13 @@ def montecarlo(scenario: str = typer.Argument(...),
 
 
 def main() -> None:
+    import signal
+    signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         app()
+    except Terminated:
+        typer.echo("slamnav: terminated", err=True)
+        sys.exit(EXIT_TERMINATED)
     except KeyboardInterrupt:
         typer.echo("slamnav: interrupted", err=True)
         sys.exit(EXIT_INTERRUPTED)

@@ -36,19 +36,23 @@ class RunDiagnostics:
     """What an estimator reports besides its solution. ``counters`` go to run.json (e.g.
     ``gnss_rejected``, ``imu_nonfinite_dropped``); ``latencies_s`` are per-update wall times of
     incremental estimators; ``series`` feed plots and rerun; ``events`` are (t, text) notes
-    (e.g. "eps-mode engaged")."""
+    (e.g. "eps-mode engaged"); ``warnings`` are one-line notes of conditions that did not stop
+    the run but make its result doubtful (run.json ``warnings``, merged with what the run logged
+    at WARNING level, see :mod:`slamnav.runwarnings`)."""
 
     counters: Mapping[str, int] = field(default_factory=dict)
     values: Mapping[str, float | str] = field(default_factory=dict)
     latencies_s: np.ndarray | None = None
     series: Mapping[str, TimeSeries] = field(default_factory=dict)
     events: tuple[tuple[float, str], ...] = ()
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self):
         object.__setattr__(self, "counters", MappingProxyType(dict(self.counters)))
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
         object.__setattr__(self, "series", MappingProxyType(dict(self.series)))
         object.__setattr__(self, "events", tuple(self.events))
+        object.__setattr__(self, "warnings", tuple(self.warnings))
 
 
 @dataclass(frozen=True, eq=False)

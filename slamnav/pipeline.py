@@ -1,8 +1,11 @@
 """Run an estimator on a flight log and write its output folder (INTERFACES.md "Run outputs").
 
 ``run_log_to_dir`` is the one place that turns a :class:`RunResult` into files: trajectory.csv,
-map.csv/map.ply, metrics.json (when the log has truth), run.json (written last: its presence means
-the folder is complete) and optionally run.rrd. Every file is written atomically.
+``trajectory_<name>.csv`` per extra trajectory (iSAM2's ``smoothed``, ekf-rts's ``forward``),
+map.csv/map.ply, metrics.json (when the log has truth), run.json (written last: its presence
+means the folder is complete; its ``warnings`` list every condition that did not stop the run)
+and optionally run.rrd. The folder's life cycle (checked before the work, staged in a temporary
+sibling, swapped in at the end) is :mod:`slamnav.io.run_dir`.
 """
 
 from __future__ import annotations
@@ -16,23 +19,25 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
 from . import __version__
 from .config import SlamnavConfig
 from .configtools import to_dict
-from .errors import LogFormatError, SlamnavError
+from .errors import LogFormatError, OutputError, SlamnavError
 from .estimator import RunResult, get_estimator
 from .io.atomic import write_text_atomic
 from .io.native import is_native_log, read_flightlog
+from .io.run_dir import (RUN_JSON, RunFolder, commit_run_folder, discard_run_folder,
+                         extra_trajectory_file, open_run_folder, output_errors)
 from .io.trajectory_csv import write_trajectory_csv
 from .progress import NULL_PROGRESS, Progress
+from .runwarnings import collect_warnings, merge_warnings
 from .types import FlightLog, Trajectory
 
 log_ = logging.getLogger(__name__)
-
-RUN_JSON = "run.json"
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +47,7 @@ class RunSummary:
     metrics: dict | None
     wall_s: float
     files: tuple[Path, ...]
+    warnings: tuple[str, ...] = ()  #: run.json ``warnings``
 
 
 def load_log(path: str | Path) -> FlightLog:
@@ -112,43 +118,88 @@ def write_json(path: Path, data: dict) -> None:
 
 def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: SlamnavConfig, *,
                    log_path: str | Path | None = None, progress: Progress = NULL_PROGRESS,
-                   rerun_path: str | Path | None = None) -> RunSummary:
-    """Run ``estimator`` on ``log`` (without its truth) and write the output folder."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    stale = out / RUN_JSON
-    if stale.exists():
-        stale.unlink()  # the folder is incomplete until the new run.json is written
-    est = get_estimator(estimator)
-    t_start = time.perf_counter()
-    cpu_start = time.process_time()
-    result = est.run(log.without_truth(), config, progress)
-    wall = time.perf_counter() - t_start
-    cpu = time.process_time() - cpu_start
-    files: list[Path] = []
+                   rerun_path: str | Path | None = None, folder: RunFolder | None = None,
+                   load_warnings: Sequence[str] = ()) -> RunSummary:
+    """Run ``estimator`` on ``log`` (without its truth) and write the output folder.
 
+    The folder is checked and staged first (:mod:`slamnav.io.run_dir`; ``folder`` when the caller
+    already opened it) and swapped in only when the whole run is written: a failed or
+    interrupted run leaves a previous finished run in ``out_dir`` untouched. ``load_warnings``
+    are the warnings of loading the log, put first in run.json ``warnings``."""
+    if rerun_path is None and config.output.rerun:
+        rerun_path = Path(out_dir) / "run.rrd"
+    rf = folder if folder is not None else open_run_folder(out_dir, rerun_path)
+    try:
+        with collect_warnings() as logged:
+            est = get_estimator(estimator)
+            t_start, cpu_start = time.perf_counter(), time.process_time()
+            result = est.run(log.without_truth(), config, progress)
+            wall, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
+            with output_errors(rf.out):
+                files, metrics, rec_error = _write_outputs(rf, log, estimator, result, config)
+        warnings = merge_warnings(load_warnings, logged, result.diagnostics.warnings,
+                                  [str(rec_error)] if rec_error else [])
+        run = _run_record(log, estimator, result, config, log_path, wall, cpu, files, warnings)
+        with output_errors(rf.out):
+            write_json(rf.staging / RUN_JSON, run)
+        commit_run_folder(rf)
+    except BaseException:
+        discard_run_folder(rf)
+        raise
+    files = [rf.out / f for f in files] + [rf.out / RUN_JSON]
+    log_.info("%s on %s: %.2f s wall, outputs in %s", estimator, log.meta.name, wall, rf.out)
+    if rec_error is not None:
+        raise OutputError(f"the run is complete in {rf.out}, but the recording was not written: "
+                          f"{rec_error}")
+    if rf.recording is not None:
+        files.append(rf.recording)
+    return RunSummary(result=result, out_dir=rf.out, metrics=metrics, wall_s=wall,
+                      files=tuple(files), warnings=tuple(warnings))
+
+
+def _write_outputs(rf: RunFolder, log: FlightLog, estimator: str, result: RunResult,
+                   config: SlamnavConfig) -> tuple[list[str], dict | None, Exception | None]:
+    """Every file but run.json into the staging folder (names relative to it), the metrics, and
+    the error of a recording outside the run folder that could not be written."""
+    st = rf.staging
     tr = resample(result.trajectory, config.output.rate_hz)
-    files.append(write_trajectory_csv(tr, out / "trajectory.csv", log.meta.time_ref_s))
-    origin = result.trajectory.lla[0]
+    write_trajectory_csv(tr, st / "trajectory.csv", log.meta.time_ref_s)
+    files = ["trajectory.csv"]
+    for name, extra in sorted(result.extra_trajectories.items()):
+        files.append(extra_trajectory_file(name))
+        write_trajectory_csv(resample(extra, config.output.rate_hz), st / files[-1],
+                             log.meta.time_ref_s)
     if result.landmark_map is not None and len(result.landmark_map):
         from .mapping.export import write_map_csv, write_map_ply
-        files.append(write_map_csv(result.landmark_map, out / "map.csv"))
-        files.append(write_map_ply(result.landmark_map, out / "map.ply", origin))
+        write_map_csv(result.landmark_map, st / "map.csv")
+        write_map_ply(result.landmark_map, st / "map.ply", result.trajectory.lla[0])
+        files += ["map.csv", "map.ply"]
     metrics = None
     if log.truth is not None:
         from .eval.metrics import run_metrics
         metrics = run_metrics(log, result)
-        metrics_path = out / "metrics.json"
-        write_json(metrics_path, metrics)
-        files.append(metrics_path)
-    if rerun_path is not None or config.output.rerun:
+        write_json(st / "metrics.json", metrics)
+        files.append("metrics.json")
+    rec_error = None
+    if rf.recording is not None:
         from .viz.recording import write_recording
-        rr_path = Path(rerun_path) if rerun_path is not None else out / "run.rrd"
-        write_recording(rr_path, log, {estimator: result})
-        files.append(rr_path)
+        try:
+            write_recording(rf.recording_target, log, {estimator: result})
+        except (OSError, SlamnavError) as e:
+            if not rf.recording_is_external:
+                raise
+            rec_error = OutputError(f"cannot write: {getattr(e, 'strerror', None) or e}",
+                                    path=rf.recording)
+            log_.warning("%s", rec_error)
+    return files, metrics, rec_error
 
+
+def _run_record(log: FlightLog, estimator: str, result: RunResult, config: SlamnavConfig,
+                log_path, wall: float, cpu: float, files: list[str], warnings: list[str]) -> dict:
+    """The content of run.json."""
     d = result.diagnostics
-    run = {
+    n_rows = len(resample(result.trajectory, config.output.rate_hz))
+    return {
         "estimator": estimator,
         "slamnav_version": __version__,
         "log": str(Path(log_path).resolve()) if log_path is not None else None,
@@ -162,20 +213,20 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         "imu_samples_per_wall_s": len(log.imu) / wall if wall > 0 else None,
         "realtime_factor": log.duration_s / wall if wall > 0 else None,
         "peak_memory_mb": _peak_rss_mb(),
-        "trajectory_rows": len(tr),
+        "trajectory_rows": n_rows,
         "output_note": result.output_note,
         "update_latency": _latency_stats(d.latencies_s),
         "counters": dict(d.counters),
         "values": dict(d.values),
         "events": [[t, s] for t, s in d.events[:1000]],
+        "warnings": warnings,
         "extra_trajectories": sorted(result.extra_trajectories),
+        "extra_trajectory_files": {n: extra_trajectory_file(n)
+                                   for n in sorted(result.extra_trajectories)},
+        "files": files,
         "config": to_dict(config),
         "host": {"python": platform.python_version(), "machine": platform.machine()},
     }
-    write_json(out / RUN_JSON, run)
-    files.append(out / RUN_JSON)
-    log_.info("%s on %s: %.2f s wall, outputs in %s", estimator, log.meta.name, wall, out)
-    return RunSummary(result=result, out_dir=out, metrics=metrics, wall_s=wall, files=tuple(files))
 
 
 def outputs_complete(out_dir: str | Path) -> bool:
@@ -193,11 +244,20 @@ def outputs_complete(out_dir: str | Path) -> bool:
 def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
                     config: SlamnavConfig, *, progress: Progress = NULL_PROGRESS,
                     rerun_path: str | Path | None = None) -> RunSummary:
-    """``load_log`` + ``run_log_to_dir`` (what ``slamnav run`` and the batch workers do)."""
-    lp = resolve_log_path(log_path)
-    log = load_log(lp)
+    """``load_log`` + ``run_log_to_dir`` (what ``slamnav run`` and the batch workers do). The
+    outputs are checked before the log is loaded."""
+    if rerun_path is None and config.output.rerun:
+        rerun_path = Path(out_dir) / "run.rrd"
+    rf = open_run_folder(out_dir, rerun_path)
+    try:
+        with collect_warnings() as load_warnings:
+            lp = resolve_log_path(log_path)
+            log = load_log(lp)
+    except BaseException:
+        discard_run_folder(rf)
+        raise
     return run_log_to_dir(log, estimator, out_dir, config, log_path=lp, progress=progress,
-                          rerun_path=rerun_path)
+                          rerun_path=rerun_path, folder=rf, load_warnings=load_warnings)
 
 
 __all__ = ["RunSummary", "load_log", "run_log_to_dir", "run_path_to_dir", "outputs_complete",
