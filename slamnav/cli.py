@@ -60,11 +60,31 @@ def _user_errors(fn):
         except OSError as e:  # the environment (disk full, permissions), not a bug of slamnav
             where = f"{e.filename}: " if e.filename else ""
             _fail(f"{where}{e.strerror or e}")
-        except Terminated:
-            _fail("terminated", EXIT_TERMINATED)
-        except KeyboardInterrupt:
-            _fail("interrupted", EXIT_INTERRUPTED)
+        except KeyboardInterrupt as e:
+            _fail_interrupted(e)
+        except Exception as e:
+            ki = _interrupt_in_chain(e)
+            if ki is None:
+                raise
+            _fail_interrupted(ki)  # e.g. a C extension's import turned the signal into ImportError
     return wrapper
+
+
+def _fail_interrupted(e: KeyboardInterrupt) -> None:
+    if isinstance(e, Terminated):
+        _fail("terminated", EXIT_TERMINATED)
+    _fail("interrupted", EXIT_INTERRUPTED)
+
+
+def _interrupt_in_chain(e: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (or Terminated) that caused ``e``, if any."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
 
 
 class Terminated(KeyboardInterrupt):

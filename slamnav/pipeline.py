@@ -188,8 +188,8 @@ def _write_outputs(rf: RunFolder, log: FlightLog, estimator: str, result: RunRes
         except (OSError, SlamnavError) as e:
             if not rf.recording_is_external:
                 raise
-            rec_error = OutputError(f"cannot write: {getattr(e, 'strerror', None) or e}",
-                                    path=rf.recording)
+            rec_error = e if isinstance(e, OutputError) else OutputError(
+                f"cannot write: {getattr(e, 'strerror', None) or e}", path=rf.recording)
             log_.warning("%s", rec_error)
     return files, metrics, rec_error
 

@@ -5,4 +5,11 @@
 - :func:`slamnav.viz.viewer.open_viewer` — open a recording (or explain how, when headless).
 
 Entity paths are constants in :mod:`slamnav.viz.paths`; ``docs/rerun.md`` describes them.
+
+rerun's own (Rust) log lines are off unless the user sets ``RUST_LOG``: a failing file writer
+would otherwise repeat on stderr what slamnav reports as one ``OutputError`` line.
 """
+
+import os
+
+os.environ.setdefault("RUST_LOG", "off")

@@ -26,7 +26,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..errors import SlamnavError
+from ..errors import OutputError, SlamnavError
 from ..eval.errors import nav_errors
 from ..eval.outage import find_outages
 from ..geo import lla_to_ned
@@ -207,13 +207,33 @@ def write_recording(path: Path | None, log: FlightLog, results: Mapping, *,
     try:
         _log_all(rec, log, results, origin, outages)
         rec.flush(timeout_sec=SPAWN_FLUSH_TIMEOUT_S if path is None else 1e38)
-    finally:
+    except RuntimeError as e:  # rerun's file writer failed (disk full, ...)
+        if tmp is None:
+            raise
         rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write the recording ({e}; "
+                          f"{_os_reason(path.parent)})", path=path) from None
+    except BaseException:
+        rec.disconnect()
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+        raise
+    rec.disconnect()
     if tmp is not None:
         os.replace(tmp, path)
         log_.info("rerun recording written to %s", path)
         return path
     return None
+
+
+def _os_reason(folder: Path) -> str:
+    """A guess at why rerun's writer stopped: the free space of ``folder``."""
+    try:
+        st = os.statvfs(folder)
+    except OSError as e:
+        return e.strerror or str(e)
+    return f"{st.f_bavail * st.f_frsize / 1e6:.1f} MB free there"
 
 
 def _log_all(rec, log: FlightLog, results: Mapping, origin, outages) -> None:

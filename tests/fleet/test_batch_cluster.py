@@ -40,7 +40,8 @@ def flights(tmp_path_factory) -> list[Path]:
 
 def _broken_inputs(root: Path, good: Path, out: Path) -> list[Path]:
     """A non-HDF5 file, a truncated log, a log the estimator refuses (no GNSS: EstimatorError),
-    and a good log whose output folder is blocked by a file (OSError in the task: retried)."""
+    and a good log whose output folder is blocked by a file (an OutputError, checked before the
+    log is loaded: deterministic, not retried)."""
     from slamnav.io.native import write_flightlog
     from slamnav.pipeline import load_log
     garbage = root / "garbage.h5"
@@ -144,12 +145,12 @@ def test_real_cluster_broken_inputs_and_a_killed_worker(dask_cluster, flights, t
     assert ng.status == "failed" and ng.reason.startswith("EstimatorError: ")
     assert "GNSS" in ng.reason
     bl = rep.row("blocked")
-    assert bl.status == "failed" and bl.reason.startswith("FileExistsError")
-    # deterministic SlamnavErrors come back as results (never raised, never retried); the
-    # unexpected OSError raised, was retried once, raised again
+    assert bl.status == "failed" and bl.reason.startswith("OutputError")
+    assert "exists and is not a folder" in bl.reason
+    # deterministic SlamnavErrors come back as results (never raised, never retried)
     assert _failed_attempts(dask_cluster, "slamnav-garbage-") == 0
     assert _failed_attempts(dask_cluster, "slamnav-nognss-") == 0
-    assert _failed_attempts(dask_cluster, "slamnav-blocked-") == 2
+    assert _failed_attempts(dask_cluster, "slamnav-blocked-") == 0
     assert rep.n_failed == 4 and rep.n_ok == N_GOOD and not rep.interrupted
 
     csv_rows = read_summary_csv(out / "summary.csv")
