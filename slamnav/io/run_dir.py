@@ -111,6 +111,7 @@ def check_recording_path(rec: str | Path, out: Path | None = None) -> Path:
     under the run folder ``out`` is written in its staging folder: only its shape is checked)."""
     p = Path(rec).absolute()
     if p.is_dir():
+        clean_stale(p.parent, p.name)  # what older versions stranded beside such a folder
         raise OutputError("is a folder: give the recording's file name, e.g. "
                           f"{p / 'run.rrd'}", path=p)
     if p.exists() and not p.is_file():
