@@ -8,10 +8,11 @@ imports neither numpy-heavy nor gtsam code.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
-from .configtools import dumps_toml, from_dict, load_toml, loads_toml, to_dict
+from .configtools import dumps_toml, from_dict, load_toml, loads_toml, located, to_dict
+from .errors import ConfigError
 from .ekf.config import EkfConfig
 from .graph.config import GraphConfig
 
@@ -42,9 +43,15 @@ def config_from_dict(data: dict, *, source=None) -> SlamnavConfig:
 
 
 def load_config(path: str | Path | None) -> SlamnavConfig:
+    """The configuration file ``path`` (None: the defaults); a bad value is a ConfigError naming
+    the file, the line and the key."""
     if path is None:
         return default_config()
-    return config_from_dict(load_toml(path), source=path)
+    data = load_toml(path)
+    try:
+        return config_from_dict(data, source=path)
+    except ConfigError as e:
+        raise located(e, path) from None
 
 
 def loads_config(text: str, *, source=None) -> SlamnavConfig:
@@ -55,8 +62,26 @@ def dumps_config(cfg: SlamnavConfig) -> str:
     return dumps_toml(to_dict(cfg))
 
 
+#: largest 1-sigma any configuration key may give (m, m/s, deg, ppm, mrad ...): far beyond a
+#: meaningful prior, small enough that its square and inverse stay finite
+MAX_CONFIG_SIGMA = 1e6
+
+
+def _check_sigmas(obj, prefix: str, source) -> None:
+    """Every ``*sigma*`` number of the configuration has a magnitude <= MAX_CONFIG_SIGMA."""
+    for f in fields(obj):
+        v, key = getattr(obj, f.name), f"{prefix}{f.name}"
+        if is_dataclass(v):
+            _check_sigmas(v, key + ".", source)
+        elif "sigma" in f.name:
+            vals = v if isinstance(v, tuple) else (v,)
+            if any(isinstance(x, float) and not abs(x) <= MAX_CONFIG_SIGMA for x in vals):
+                raise ConfigError(f"a 1-sigma must be finite and <= {MAX_CONFIG_SIGMA:g} in "
+                                  f"magnitude, got {v}", source=source, key=key)
+
+
 def _validate(cfg: SlamnavConfig, source) -> None:
-    from .errors import ConfigError
+    _check_sigmas(cfg, "", source)
     if cfg.output.rate_hz != 0 and not cfg.output.rate_hz >= 1.0:
         raise ConfigError("must be 0 (IMU rate) or >= 1 Hz", source=source, key="output.rate_hz")
     if not cfg.graph.keyframe_dt_s > 0:

@@ -18,6 +18,11 @@ from typing import Any
 from .errors import ConfigError
 
 
+#: no number in a configuration, scenario or manifest means more than this (1e308 is a typo that
+#: would overflow a covariance); inf passes here, the key's own check decides
+MAX_ABS_NUMBER = 1e15
+
+
 def _type_name(tp) -> str:
     return getattr(tp, "__name__", str(tp))
 
@@ -64,7 +69,11 @@ def _coerce(tp, value, key: str, source):
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"must be a number, got {value!r}", source=source, key=key)
-        return float(value)
+        v = float(value)
+        if math.isnan(v) or (math.isfinite(v) and abs(v) > MAX_ABS_NUMBER):
+            raise ConfigError(f"must be a number of magnitude <= {MAX_ABS_NUMBER:g} (or inf "
+                              f"where the key allows it), got {v:g}", source=source, key=key)
+        return v
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"must be an integer, got {value!r}", source=source, key=key)
@@ -154,3 +163,39 @@ def check_positive(value: float, key: str, *, source=None, allow_zero: bool = Fa
     if not ok:
         raise ConfigError(f"must be {'>= 0' if allow_zero else '> 0'}, got {value}",
                           source=source, key=key)
+
+
+def toml_key_line(path: str | Path, key: str) -> int | None:
+    """1-based line of the TOML file ``path`` where the dotted ``key`` (``ekf.init_pos_sigma_m``,
+    ``imu.noise.gyro_arw_deg_per_sqrt_h``) is written: the first ``leaf =`` after the header of
+    the longest table prefix of the key (``[ekf]``, ``[imu]``); None when not found."""
+    import re
+    try:
+        lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return None
+    parts = key.split(".")
+    leaf = re.sub(r"\[\d+\]$", "", parts[-1])
+    start = 0
+    for n in range(len(parts) - 1, 0, -1):
+        head = "[" + ".".join(parts[:n]) + "]"
+        hit = next((i for i, ln in enumerate(lines) if ln.split("#")[0].strip() == head), None)
+        if hit is not None:
+            start = hit
+            break
+    pat = re.compile(rf"(^|[{{,\s]){re.escape(leaf)}\s*=")
+    for i in range(start, len(lines)):
+        if pat.search(lines[i].split("#")[0]):
+            return i + 1
+    return None
+
+
+def located(e: ConfigError, path: str | Path) -> ConfigError:
+    """``e`` with ``path:line`` of its key as the source (unchanged when the key is not found)."""
+    line = toml_key_line(path, e.key) if e.key else None
+    if line is None:
+        return e if e.source else ConfigError(str(e).split("] ", 1)[-1], source=path, key=e.key)
+    msg = str(e)
+    if e.key and f"[{e.key}] " in msg:
+        msg = msg.split(f"[{e.key}] ", 1)[1]
+    return ConfigError(msg, source=f"{path}:{line}", key=e.key)

@@ -31,7 +31,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..configtools import from_dict, load_toml
+from ..configtools import from_dict, load_toml, located, toml_key_line
 from ..errors import ConfigError, DataValidationError
 from ..frames import R_body_from_axes
 from ..imu_presets import noise_from_spec
@@ -107,7 +107,10 @@ def parse_manifest(path: str | Path) -> Manifest:
             if not isinstance(data[name], dict):
                 raise ConfigError("must be a table", source=path, key=name)
             _required(cls, data[name], name, path)
-    m = from_dict(Manifest, data, source=path)
+    try:
+        m = from_dict(Manifest, data, source=path)
+    except ConfigError as e:
+        raise located(e, path) from None
     for sec, stream in ((m.imu, "imu"), (m.gnss, "gnss"), (m.truth, "truth")):
         if sec is None:
             continue
@@ -137,8 +140,7 @@ MAX_VEL_SIGMA_MPS = 100.0
 def manifest_error(message: str, path: Path, key: str) -> ConfigError:
     """A ConfigError naming the manifest, the line where ``key`` (dotted: ``gnss.sigma_m``) is
     written when it can be found, and the key."""
-    section, _, leaf = key.rpartition(".")
-    line = _key_line(path, leaf, section)
+    line = toml_key_line(path, key)
     return ConfigError(message, source=path if line is None else f"{path}:{line}", key=key)
 
 
@@ -197,23 +199,6 @@ def _noise(sec: ImuSection, source) -> ImuNoiseSpec:
         msg = str(e).replace(f"[{e.key}] ", "", 1) if e.key else str(e)
         key = f"imu.noise.{e.key}" if e.key else "imu.noise"
         raise manifest_error(msg, Path(source), key) from None
-
-
-def _key_line(path, key: str, section: str) -> int | None:
-    """1-based line of the manifest where ``key = ...`` is written (the first such line after
-    ``[section]``), or None when it cannot be found (e.g. a key the manifest leaves out)."""
-    import re
-    try:
-        lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError:
-        return None
-    pat = re.compile(rf"(^|[{{,\s]){re.escape(key)}\s*=")
-    head = f"[{section.split('.')[0]}]"
-    start = next((i for i, ln in enumerate(lines) if ln.strip() == head), 0)
-    for i in range(start, len(lines)):
-        if pat.search(lines[i]):
-            return i + 1
-    return None
 
 
 def _gnss_fixes(gs: GnssStream, sec: GnssSection, t: np.ndarray, source) -> GnssFixes:

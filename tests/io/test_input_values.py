@@ -63,9 +63,9 @@ def test_lever_arm_below_100_m(tmp_path, arm):
     _files(tmp_path)
     p = _manifest(tmp_path)
     p.write_text(p.read_text().replace("lever_arm_m = [0.1, -0.2, 0.3]", f"lever_arm_m = {arm}"))
-    with pytest.raises(ConfigError, match="below 100 m") as ei:
+    with pytest.raises(ConfigError, match="below 100 m|magnitude <= 1e[+]15") as ei:
         load_manifest(p)
-    assert str(ei.value).startswith(f"{p}:{LEVER_LINE}: [gnss.lever_arm_m]")
+    assert str(ei.value).startswith(f"{p}:{LEVER_LINE}: [gnss.lever_arm_m")
 
 
 def test_lever_arm_of_a_car_accepted(tmp_path):
@@ -80,6 +80,20 @@ def test_lever_arm_of_a_car_accepted(tmp_path):
 def test_gnss_default_sigmas_refused(tmp_path, extra):
     _files(tmp_path)
     key = "gnss." + extra.split(" ")[0]
-    with pytest.raises(ConfigError, match="must be > 0 and <=") as ei:
+    with pytest.raises(ConfigError, match="must be > 0 and <=|magnitude <= 1e[+]15") as ei:
         load_manifest(_manifest(tmp_path, gnss_extra=extra))
     assert ei.value.key == key and f"flight.toml:{LEVER_LINE + 1}:" in str(ei.value)
+
+
+@pytest.mark.parametrize("key, value", [("ekf.init_pos_sigma_m", "1e308"),
+                                        ("graph.integration_sigma", "1e12"),
+                                        ("ekf.gnss_pos_sigma_floor_m", "nan"),
+                                        ("graph.prior_tilt_sigma_deg", "-1e9")])
+def test_run_config_numbers_refused_with_file_line_and_key(tmp_path, key, value):
+    from slamnav.config import load_config
+    sec, leaf = key.split(".")
+    p = tmp_path / "cfg.toml"
+    p.write_text(f"# my settings\n[output]\nrate_hz = 0.0\n\n[{sec}]\n{leaf} = {value}\n")
+    with pytest.raises(ConfigError) as ei:
+        load_config(p)
+    assert ei.value.key == key and str(ei.value).startswith(f"{p}:6: [{key}] ")
