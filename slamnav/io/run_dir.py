@@ -8,7 +8,7 @@ into a fresh temporary sibling, swapped in at the end.
 - Every file of the run is written into the staging folder; ``run.json`` last.
 - :func:`commit_run_folder` swaps it in: ``out`` is renamed to a backup, the staging folder to
   ``out``, the backup removed. A folder that holds anything besides run outputs (or is the
-  working folder) is never renamed: the new files are moved into it one by one, ``run.json``
+  working folder, or a symbolic link) is never renamed: the new files are moved into it one by one, ``run.json``
   last. A failed or interrupted run (:func:`discard_run_folder`) leaves ``out`` as it was.
 - Every ``OSError`` becomes an :class:`~slamnav.errors.OutputError` naming the path.
 """
@@ -180,8 +180,8 @@ def _swappable(out: Path) -> bool:
     if not out.exists():
         return True
     cwd = Path.cwd().absolute()
-    if out == cwd or out in cwd.parents:
-        return False
+    if out.is_symlink() or out == cwd or out in cwd.parents:
+        return False  # never replace the user's link or the folder a shell sits in
     return all(is_run_file(e.name) or is_stale_temp(e) for e in out.iterdir())
 
 

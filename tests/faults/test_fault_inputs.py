@@ -110,3 +110,19 @@ def test_truncated_line_inside_the_log_refused(walk_dir, tmp_path):
     r = slamnav("run", m, "-e", "ekf", "--out", tmp_path / "out", cwd=tmp_path)
     assert_one_line_error(r, f"imu.csv:501:", "expected 7 fields")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_bad_run_config_number(walk_dir, tmp_path, seed):
+    rng = np.random.default_rng(seed)
+    key = rng.choice(["ekf.init_pos_sigma_m", "ekf.gnss_pos_sigma_floor_m",
+                      "graph.prior_tilt_sigma_deg", "graph.integration_sigma"])
+    value = rng.choice(["1e308", "nan", "1e12"])
+    sec, leaf = key.split(".")
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text(f"[{sec}]\n{leaf} = {value}\n")
+    est = "ekf" if sec == "ekf" else "batch"
+    r = slamnav("run", walk_dir / "flight.toml", "-e", est, "--out", tmp_path / "out",
+                "--config", cfg, cwd=tmp_path)
+    assert_one_line_error(r, f"{cfg}:2: [{key}]")
+    assert not (tmp_path / "out").exists() and not temp_files(tmp_path)

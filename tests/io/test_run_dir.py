@@ -58,6 +58,17 @@ def test_working_folder_is_merged_not_renamed(tmp_path, monkeypatch):
     assert os.getcwd() == str(tmp_path)
 
 
+def test_symlinked_out_keeps_its_link(tmp_path):
+    real = tmp_path / "real"
+    _finished(real)
+    (tmp_path / "out").symlink_to(real, target_is_directory=True)
+    rf = open_run_folder(tmp_path / "out")
+    (rf.staging / "trajectory.csv").write_text("new")
+    (rf.staging / "run.json").write_text("{}")
+    commit_run_folder(rf)
+    assert (tmp_path / "out").is_symlink() and (real / "trajectory.csv").read_text() == "new"
+
+
 def test_stale_temporaries_of_dead_writers_removed(tmp_path):
     out = tmp_path / "out"
     _finished(out)
