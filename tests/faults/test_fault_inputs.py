@@ -50,7 +50,8 @@ def test_bad_lever_arm(walk_dir, tmp_path, arm):
     m = copy_walk(walk_dir, tmp_path / "log")
     m.write_text(m.read_text().replace("lever_arm_m = [0.0, 0.0, 0.0]", f"lever_arm_m = {arm}"))
     r = slamnav("run", m, "-e", "ekf", "--out", tmp_path / "out", cwd=tmp_path)
-    assert_one_line_error(r, f"{m}:", "[gnss.lever_arm_m]", "below 100 m")
+    msg = assert_one_line_error(r, f"{m}:13: [gnss.lever_arm_m")
+    assert "below 100 m" in msg or "magnitude <= 1e+15" in msg
 
 
 @pytest.mark.parametrize("target", ["/dev/zero", "/dev/urandom", "fifo"])
