@@ -210,7 +210,7 @@ def write_recording(path: Path | None, log: FlightLog, results: Mapping, *,
     except RuntimeError as e:  # rerun's file writer failed (disk full, ...)
         if tmp is None:
             raise
-        rec.disconnect()
+        _disconnect_bounded(rec)
         tmp.unlink(missing_ok=True)
         raise OutputError(f"cannot write the recording ({e}; "
                           f"{_os_reason(path.parent)})", path=path) from None
@@ -225,6 +225,22 @@ def write_recording(path: Path | None, log: FlightLog, results: Mapping, *,
         log_.info("rerun recording written to %s", path)
         return path
     return None
+
+
+#: how long the disconnect of a recording whose file writer failed may take, s
+FAILED_WRITER_DISCONNECT_S = 10.0
+
+
+def _disconnect_bounded(rec) -> None:
+    """Disconnect a recording whose file writer died, without waiting forever for it: the
+    disconnect runs in a daemon thread joined for at most FAILED_WRITER_DISCONNECT_S."""
+    import threading
+    t = threading.Thread(target=rec.disconnect, name="rerun-disconnect", daemon=True)
+    t.start()
+    t.join(FAILED_WRITER_DISCONNECT_S)
+    if t.is_alive():
+        log_.warning("rerun did not release the failed recording within %.0f s; abandoned",
+                     FAILED_WRITER_DISCONNECT_S)
 
 
 def _os_reason(folder: Path) -> str:
