@@ -1,37 +1,12 @@
-"""Fault injection on the real walk log: helpers to copy and corrupt it, run the CLI in a
-subprocess (exit status, stderr, peak memory) and check that an output folder is complete."""
+"""Fixtures of the fault-injection suite: the real walk log (see faultkit.walk_source)."""
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
-import threading
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from slamnav.io.atomic import is_temp_name
-from slamnav.io.trajectory_csv import read_trajectory_csv
-
-REPO = Path(__file__).resolve().parents[2]
-WALK_FILES = ("flight.toml", "imu.csv", "gnss.pos")
-
-
-def walk_source() -> Path:
-    """The repository copy ``datasets/real/rtklib_walk_0827`` when present, else the shared data
-    folder the io tests use (``$SLAMNAV_SHARED_DATA`` or ``<repo>/../shared/data``)."""
-    d = REPO / "datasets" / "real" / "rtklib_walk_0827"
-    if (d / "flight.toml").is_file():
-        return d
-    env = os.environ.get("SLAMNAV_SHARED_DATA")
-    base = Path(env) if env else (REPO / ".." / "shared" / "data").resolve()
-    return base / "rtklib_walk_0827"
+from faultkit import walk_source
 
 
 @pytest.fixture(scope="session")
@@ -39,83 +14,3 @@ def walk_dir() -> Path:
     d = walk_source()
     assert (d / "flight.toml").is_file(), f"real walk log not found at {d}"
     return d
-
-
-def copy_walk(walk_dir: Path, dest: Path) -> Path:
-    """A writable copy of the walk log in ``dest``; returns its manifest."""
-    dest.mkdir(parents=True, exist_ok=True)
-    for f in WALK_FILES:
-        shutil.copyfile(walk_dir / f, dest / f)
-    return dest / "flight.toml"
-
-
-@dataclass(frozen=True)
-class CliRun:
-    returncode: int
-    stdout: str
-    stderr: str
-    peak_rss_mb: float
-
-
-def slamnav(*args, cwd: Path, timeout: float = 240.0, preexec=None, signal_after=None) -> CliRun:
-    """``python -m slamnav -q ARGS`` of this checkout in ``cwd``; ``signal_after=(sig, s)`` sends
-    ``sig`` after ``s`` seconds. The peak memory is the child's own (``wait4`` rusage)."""
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
-        p = subprocess.Popen([sys.executable, "-m", "slamnav", "-q", *map(str, args)], cwd=cwd,
-                             env=env, stdout=fo, stderr=fe, text=True, preexec_fn=preexec)
-        killer = threading.Timer(timeout, p.kill)
-        killer.start()
-        if signal_after is not None:
-            sig, delay = signal_after
-            time.sleep(delay)
-            p.send_signal(sig)
-        _, status, ru = os.wait4(p.pid, 0)
-        killer.cancel()
-        p.returncode = os.waitstatus_to_exitcode(status)
-        fo.seek(0)
-        fe.seek(0)
-        return CliRun(p.returncode, fo.read(), fe.read(), ru.ru_maxrss / 1024.0)
-
-
-def assert_one_line_error(r: CliRun, *needles: str) -> str:
-    assert "Traceback" not in r.stderr, r.stderr
-    assert r.returncode == 2, (r.returncode, r.stderr)
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("WARNING ")]
-    assert len(lines) == 1, r.stderr
-    assert lines[0].startswith("slamnav: error: "), lines[0]
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
-
-
-def temp_files(root: Path) -> list[Path]:
-    """Every slamnav temporary or backup under ``root``."""
-    return [p for p in root.rglob("*") if is_temp_name(p.name)]
-
-
-def assert_complete(out: Path) -> dict:
-    """``out`` holds a finished run: run.json parses, names files that exist, and the trajectory
-    has the rows it announces, time ascending."""
-    run = json.loads((out / "run.json").read_text())
-    for f in run["files"]:
-        assert (out / f).is_file(), f
-    tr = read_trajectory_csv(out / "trajectory.csv", time_ref_s=run["time_ref_s"])
-    assert len(tr) == run["trajectory_rows"] and (tr.t[1:] > tr.t[:-1]).all()
-    for f in run["extra_trajectory_files"].values():
-        assert len(read_trajectory_csv(out / f, time_ref_s=run["time_ref_s"])) > 1
-    return run
-
-
-def folder_digest(out: Path) -> dict[str, int]:
-    """name -> (size, mtime_ns) hash of every file: changes when any file is rewritten."""
-    return {p.name: hash((p.stat().st_size, p.stat().st_mtime_ns)) for p in sorted(out.iterdir())}
-
-
-def wait_until(cond, timeout: float = 30.0) -> bool:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return False

@@ -12,7 +12,7 @@ import pytest
 
 from slamnav.io.trajectory_csv import read_trajectory_csv
 
-from conftest import assert_complete, assert_one_line_error, copy_walk, slamnav, temp_files
+from faultkit import assert_complete, assert_one_line_error, copy_walk, slamnav, temp_files
 
 NOISE_KEYS = ("gyro_arw_deg_per_sqrt_h", "accel_vrw_mps_per_sqrt_h", "gyro_bias_sigma_deg_per_h",
               "accel_bias_sigma_mg")

@@ -13,7 +13,7 @@ import pytest
 
 from slamnav.io.trajectory_csv import read_trajectory_csv
 
-from conftest import (assert_complete, assert_one_line_error, folder_digest, slamnav,
+from faultkit import (assert_complete, assert_one_line_error, folder_digest, slamnav,
                       temp_files)
 
 
