@@ -1,8 +1,9 @@
 """The command line (INTERFACES.md "Commands"). The only module that prints to the user or exits.
 
 Heavy packages (gtsam, open3d, rerun, the estimators) are imported inside the commands, so
-``slamnav --help`` is fast. A :class:`~slamnav.errors.SlamnavError` becomes one line on stderr and
-exit status 2; Ctrl-C exits 130 without a traceback.
+``slamnav --help`` is fast. A :class:`~slamnav.errors.SlamnavError` or an ``OSError`` becomes one
+line on stderr and exit status 2; Ctrl-C exits 130 and SIGTERM 143 without a traceback (both
+unwind, so a run's temporary files are removed).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 
 EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 _state = {"quiet": False, "verbose": False}
 
@@ -55,9 +57,42 @@ def _user_errors(fn):
             return fn(*args, **kwargs)
         except SlamnavError as e:
             _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
-        except KeyboardInterrupt:
-            _fail("interrupted", EXIT_INTERRUPTED)
+        except OSError as e:  # the environment (disk full, permissions), not a bug of slamnav
+            where = f"{e.filename}: " if e.filename else ""
+            _fail(f"{where}{e.strerror or e}")
+        except KeyboardInterrupt as e:
+            _fail_interrupted(e)
+        except Exception as e:
+            ki = _interrupt_in_chain(e)
+            if ki is None:
+                raise
+            _fail_interrupted(ki)  # e.g. a C extension's import turned the signal into ImportError
     return wrapper
+
+
+def _fail_interrupted(e: KeyboardInterrupt) -> None:
+    if isinstance(e, Terminated):
+        _fail("terminated", EXIT_TERMINATED)
+    _fail("interrupted", EXIT_INTERRUPTED)
+
+
+def _interrupt_in_chain(e: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (or Terminated) that caused ``e``, if any."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that a run cleans up as on Ctrl-C."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
 
 
 @app.callback()
@@ -113,6 +148,11 @@ def run(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate fold
     from .pipeline import run_path_to_dir
     s = run_path_to_dir(log, estimator, out, cfg, progress=_progress(), rerun_path=rerun)
     typer.echo(f"{estimator}: {s.wall_s:.2f} s; outputs in {s.out_dir}")
+    if s.warnings:
+        typer.echo(f"slamnav: {len(s.warnings)} warning(s), listed in {s.out_dir / 'run.json'}:",
+                   err=True)
+        for w in s.warnings:
+            typer.echo(f"  warning: {w}", err=True)
     if s.metrics:
         keys = ("pos_h_rmse_m", "pos_v_rmse_m", "vel_rmse_mps", "att_rmse_deg", "nees_mean", "map_rmse_m")
         typer.echo("  " + "  ".join(f"{k}={s.metrics[k]:.4g}" for k in keys
@@ -263,9 +303,14 @@ def main() -> None:
     have finished, the atexit handlers have run and stdio is flushed: the interpreter's own
     teardown after a numba/LLVM run costs 1-3 s per process (measured in docs/performance.md) and
     does nothing for the outputs, which are written atomically and closed by then."""
+    import signal
+    signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         app()
         code = 0
+    except Terminated:
+        typer.echo("slamnav: terminated", err=True)
+        code = EXIT_TERMINATED
     except KeyboardInterrupt:
         typer.echo("slamnav: interrupted", err=True)
         code = EXIT_INTERRUPTED

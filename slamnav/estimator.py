@@ -36,9 +36,9 @@ class RunDiagnostics:
     """What an estimator reports besides its solution. ``counters`` go to run.json (e.g.
     ``gnss_rejected``, ``imu_nonfinite_dropped``); ``latencies_s`` are per-update wall times of
     incremental estimators; ``series`` feed plots and rerun; ``events`` are (t, text) notes
-    (e.g. "eps-mode engaged"); ``warnings`` are one-line strings for conditions that did not
-    stop the run but make its result suspect (IMU saturation, GNSS time-tag jumps), also
-    logged with ``logging.warning`` by the estimator."""
+    (e.g. "eps-mode engaged"); ``warnings`` are one-line notes of conditions that did not stop
+    the run but make its result doubtful (run.json ``warnings``, merged with what the run logged
+    at WARNING level, see :mod:`slamnav.runwarnings`)."""
 
     counters: Mapping[str, int] = field(default_factory=dict)
     values: Mapping[str, float | str] = field(default_factory=dict)

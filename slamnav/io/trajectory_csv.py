@@ -21,6 +21,7 @@ from ..errors import LogFormatError
 from ..frames import euler_to_quat, wrap_pi
 from ..types import G0_STD, Trajectory
 from .csv_table import read_float_table, write_csv_table
+from .inputs import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
                 "yaw_deg")
@@ -70,6 +71,7 @@ def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = 
     pyarrow (:func:`slamnav.io.csv_table.read_float_table`, correctly rounded); anything else by
     the line-by-line parser, which names the bad line."""
     path = Path(path)
+    check_regular_file(path, MAX_TEXT_LOG_BYTES, log_format_error)
     try:
         with open(path, "rb") as fh:
             header = fh.readline().decode("utf-8")

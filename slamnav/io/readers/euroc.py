@@ -19,8 +19,8 @@ import numpy as np
 from ...errors import LogFormatError
 from ..csv_table import read_float_table
 from .streams import CLOCK_GPST, ImuStream, ReadOptions, check_imu_units, check_increasing
-from .text import (decode_text, iter_data_lines, parse_floats, read_text_bytes, split_comment_header,
-                   split_fields)
+from .text import (iter_data_lines, parse_floats, parse_text_file, read_text_bytes,
+                   split_comment_header, split_fields)
 
 NS = 1_000_000_000
 
@@ -30,7 +30,7 @@ def read_euroc_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuSt
     raw = read_text_bytes(path)
     rows = _fast_rows(raw)
     if rows is None:
-        rows = _checked_rows(decode_text(raw, path).splitlines(), path)
+        rows = parse_text_file(path, lambda lines: _checked_rows(lines, path), raw=raw)
     nums, ns, data = rows
     if len(nums) < 2:
         raise LogFormatError(f"needs at least 2 IMU rows, found {len(nums)}", path=path)
