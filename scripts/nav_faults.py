@@ -21,11 +21,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "scripts"))
 
-from real_data_regression import antenna_errors, shared_data_dir  # noqa: E402
+from real_data_regression import antenna_errors  # noqa: E402
 
 from slamnav.config import default_config  # noqa: E402
 from slamnav.estimator import get_estimator  # noqa: E402
 from slamnav.io.manifest import load_manifest  # noqa: E402
+from slamnav.resources import walk_manifest  # noqa: E402
 from slamnav.sim import nav_faults as nf  # noqa: E402
 
 WINDOW_S = 5.0
@@ -71,9 +72,7 @@ def window_max(tr, lg, times) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    in_repo = REPO / "datasets" / "real" / "rtklib_walk_0827"
-    ap.add_argument("--walk", type=Path, default=in_repo if (in_repo / "flight.toml").is_file()
-                    else shared_data_dir() / "rtklib_walk_0827")
+    ap.add_argument("--walk", type=Path, default=walk_manifest().parent)
     ap.add_argument("--est", nargs="+", default=["batch", "isam2", "fixed-lag", "ekf"])
     ap.add_argument("--faults", nargs="+", default=["spikes25", "spikes50", "burst", "clip", "timejump"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[0])

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from slamnav.io.atomic import is_temp_name
+from slamnav.resources import walk_manifest
 from slamnav.io.trajectory_csv import read_trajectory_csv
 
 REPO = Path(__file__).resolve().parents[2]
@@ -23,14 +24,8 @@ WALK_FILES = ("flight.toml", "imu.csv", "gnss.pos")
 
 
 def walk_source() -> Path:
-    """The repository copy ``datasets/real/rtklib_walk_0827`` when present, else the shared data
-    folder the io tests use (``$SLAMNAV_SHARED_DATA`` or ``<repo>/../shared/data``)."""
-    d = REPO / "datasets" / "real" / "rtklib_walk_0827"
-    if (d / "flight.toml").is_file():
-        return d
-    env = os.environ.get("SLAMNAV_SHARED_DATA")
-    base = Path(env) if env else (REPO / ".." / "shared" / "data").resolve()
-    return base / "rtklib_walk_0827"
+    """The real walk log shipped with the package (``datasets/real/rtklib_walk_0827``)."""
+    return walk_manifest().parent
 
 
 def copy_walk(walk_dir: Path, dest: Path) -> Path:

@@ -5,7 +5,6 @@ within +-5 s of each fault, compared with the clean run in the same windows."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -14,26 +13,19 @@ import pytest
 from slamnav.config import default_config
 from slamnav.estimator import get_estimator
 from slamnav.io.manifest import load_manifest
+from slamnav.resources import walk_manifest
 from slamnav.sim import nav_faults as nf
 
 REPO = Path(__file__).resolve().parents[2]
 
-
-def _io_conftest():
-    """tests/io/conftest.py (its path helper for the shared real data), loaded by path."""
-    spec = importlib.util.spec_from_file_location("io_conftest", REPO / "tests" / "io" / "conftest.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 GRAPHS = ("batch", "isam2", "fixed-lag")
 ALL = GRAPHS + ("ekf",)
 
 
 def _walk_dir() -> Path:
-    """The walk log in the repository's datasets when it is there, else the shared data."""
-    d = REPO / "datasets" / "real" / "rtklib_walk_0827"
-    return d if (d / "flight.toml").is_file() else _io_conftest().shared_data_dir() / "rtklib_walk_0827"
+    """The real walk log shipped with the package."""
+    return walk_manifest().parent
 
 
 @pytest.fixture(scope="module")
