@@ -59,7 +59,8 @@ def _user_errors(fn):
             _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
         except OSError as e:  # the environment (disk full, permissions), not a bug of slamnav
             where = f"{e.filename}: " if e.filename else ""
-            _fail(f"{where}{e.strerror or e}")
+            from .io.run_dir import os_reason
+            _fail(f"{where}{os_reason(e)}")
         except KeyboardInterrupt as e:
             _fail_interrupted(e)
         except Exception as e:

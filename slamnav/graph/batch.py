@@ -54,10 +54,12 @@ def _lm(graph, init, factorization: str, max_it: int, task=None):
 
 
 def optimize(graph: gtsam.NonlinearFactorGraph, init: gtsam.Values, first: str, max_it: int,
-             report: SolveReport, task=None) -> gtsam.Values:
+             report: SolveReport, task=None, check: bool = True) -> gtsam.Values:
     """LM with the first factorization, falling back to the other on an indeterminant system.
     ``task`` (a progress task) advances once per iteration, out of at most ``max_it`` per try
-    (LM usually converges sooner)."""
+    (LM usually converges sooner). ``check``: :func:`check_converged` on the result (off for a
+    re-solve that starts from a solution already checked, e.g. after removing outliers: there
+    0 iterations means "already at the optimum", not "stuck at the initial guess")."""
     order = [first, "QR" if first == "CHOLESKY" else "CHOLESKY"]
     last = None
     for i, fac in enumerate(order):
@@ -77,8 +79,9 @@ def optimize(graph: gtsam.NonlinearFactorGraph, init: gtsam.Values, first: str, 
             log_.warning("LM %s failed near %s; falling back", fac, var)
             continue
         report.factorization, report.iterations, report.final_error = fac, it, err
-        improving = it >= max_it and _still_improving(graph, res, fac, err)
-        check_converged(it, graph.error(init), err, residual_dims(graph), improving, report)
+        if check:
+            improving = it >= max_it and _still_improving(graph, res, fac, err)
+            check_converged(it, graph.error(init), err, residual_dims(graph), improving, report)
         return res
     raise EstimatorError(f"Levenberg-Marquardt failed with both factorizations: the graph is "
                          f"under-constrained near {', '.join(report.unobservable) or '?'} ({last})")

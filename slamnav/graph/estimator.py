@@ -73,7 +73,8 @@ class BatchEstimator:
                     break
                 outliers = found
                 graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers)
-                res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep)
+                res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep,
+                                  check=False)
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:
             marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep)  # spinner

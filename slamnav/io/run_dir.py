@@ -89,7 +89,19 @@ def output_errors(path: Path, what: str = "cannot write") -> Iterator[None]:
     except OSError as e:
         inside_temp = e.filename and any(is_temp_name(x) for x in Path(str(e.filename)).parts)
         where = e.filename if e.filename and not inside_temp else path
-        raise OutputError(f"{what}: {e.strerror or e}", path=where) from None
+        raise OutputError(f"{what}: {os_reason(e)}", path=where) from None
+
+
+#: pyarrow's I/O errors carry no errno, only "... Detail: [errno 27] File too large"
+_ARROW_ERRNO = re.compile(r"\[errno (\d+)\]")
+
+
+def os_reason(e: OSError) -> str:
+    """The OS's reason of ``e`` ("File too large"), also for pyarrow's errno-less OSErrors."""
+    m = _ARROW_ERRNO.search(str(e))
+    if m:
+        return os.strerror(int(m.group(1)))
+    return e.strerror or str(e)
 
 
 def _existing_ancestor(p: Path) -> Path:

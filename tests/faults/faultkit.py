@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import shutil
 import subprocess
 import sys
@@ -44,14 +45,29 @@ class CliRun:
     peak_rss_mb: float
 
 
+#: runs argv[2:] and writes its peak RSS (kB) to the file argv[1]. A child forked straight from
+#: pytest inherits pytest's own high-water RSS in its rusage (Linux copies it at fork and keeps it
+#: across exec); a child of this small process starts from this process's few MB.
+_RSS_WRAPPER = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[2:]); "
+                "open(sys.argv[1], 'w').write(str(resource.getrusage("
+                "resource.RUSAGE_CHILDREN).ru_maxrss)); sys.exit(rc)")
+
+
 def slamnav(*args, cwd: Path, timeout: float = 240.0, preexec=None, signal_after=None) -> CliRun:
     """``python -m slamnav -q ARGS`` of this checkout in ``cwd``; ``signal_after=(sig, s)`` sends
-    ``sig`` after ``s`` seconds. The peak memory is the child's own (``wait4`` rusage)."""
+    ``sig`` after ``s`` seconds (to the slamnav process itself). ``peak_rss_mb`` is the process's
+    own peak memory when no signal is sent (measured through :data:`_RSS_WRAPPER`), else NaN."""
     env = dict(os.environ, PYTHONPATH=str(REPO))
+    cmd = [sys.executable, "-m", "slamnav", "-q", *map(str, args)]
+    rss_file = None
+    if signal_after is None:
+        fd, rss_file = tempfile.mkstemp(suffix=".rss")
+        os.close(fd)
+        cmd = [sys.executable, "-c", _RSS_WRAPPER, rss_file, *cmd]
     with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
-        p = subprocess.Popen([sys.executable, "-m", "slamnav", "-q", *map(str, args)], cwd=cwd,
-                             env=env, stdout=fo, stderr=fe, text=True, preexec_fn=preexec)
-        killer = threading.Timer(timeout, p.kill)
+        p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=fo, stderr=fe, text=True,
+                             preexec_fn=preexec, start_new_session=True)
+        killer = threading.Timer(timeout, _kill_group, (p.pid,))
         killer.start()
         if signal_after is not None:
             sig, delay = signal_after
@@ -62,7 +78,20 @@ def slamnav(*args, cwd: Path, timeout: float = 240.0, preexec=None, signal_after
         p.returncode = os.waitstatus_to_exitcode(status)
         fo.seek(0)
         fe.seek(0)
-        return CliRun(p.returncode, fo.read(), fe.read(), ru.ru_maxrss / 1024.0)
+        rss_mb = float("nan")
+        if rss_file is not None:
+            text = Path(rss_file).read_text()
+            os.unlink(rss_file)
+            rss_mb = float(text) / 1024.0 if text else rss_mb
+        return CliRun(p.returncode, fo.read(), fe.read(), rss_mb)
+
+
+def _kill_group(pid: int) -> None:
+    """SIGKILL the session of the child (the wrapper and slamnav under it)."""
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
 
 
 def assert_one_line_error(r: CliRun, *needles: str) -> str:
