@@ -8,6 +8,7 @@ unwind, so a run's temporary files are removed).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
 import sys
@@ -337,10 +338,8 @@ def _exit_now(code: int) -> None:
             t.join()
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
-        try:
+        with contextlib.suppress(OSError, ValueError):  # a closed or broken pipe: nothing to flush
             stream.flush()
-        except (OSError, ValueError):
-            pass
     os._exit(code)
 
 

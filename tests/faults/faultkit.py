@@ -4,6 +4,7 @@ subprocess (exit status, stderr, peak memory) and check that an output folder is
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -88,10 +89,8 @@ def slamnav(*args, cwd: Path, timeout: float = 240.0, preexec=None, signal_after
 
 def _kill_group(pid: int) -> None:
     """SIGKILL the session of the child (the wrapper and slamnav under it)."""
-    try:
+    with contextlib.suppress(ProcessLookupError):  # already gone
         os.killpg(pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
 
 
 def assert_one_line_error(r: CliRun, *needles: str) -> str:
