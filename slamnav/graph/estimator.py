@@ -19,7 +19,7 @@ from ..estimator import RunDiagnostics, RunResult
 from ..progress import Progress
 from ..types import FlightLog
 from . import batch as bt
-from .batch_outliers import outlier_fixes, without_fixes
+from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
 from .latency import latency_estimate, latency_warning
 from .landmark_factors import LandmarkBuilder, landmark_epochs
@@ -38,6 +38,28 @@ def _landmarks(log: FlightLog, config: SlamnavConfig):
     if not (config.graph.use_landmarks and log.landmarks):
         return None
     return LandmarkBuilder(log.landmarks, config.graph)
+
+
+def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
+    """``(solution, graph, outlier keyframes)`` after the passes of module batch_outliers: test
+    every fix at the solution, re-solve without the failing ones, until the set is stable. A
+    final set above the plausible share of outliers is a log whose sigmas are wrong, not a
+    fault: then the first solution stays (robust kernel only) with a warning."""
+    res0, graph0 = res, graph
+    outliers: set[int] = set()
+    for _ in range(_OUTLIER_PASSES):
+        found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)
+        if found == outliers:
+            break
+        outliers = found
+        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers)
+        res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
+    too_many = too_many_outliers(outliers, prob.gnss_records)
+    if too_many:
+        log_.warning("%s", too_many)
+        prob.warnings.append(too_many)
+        return res0, graph0, set()
+    return res, graph, outliers
 
 
 @dataclass
@@ -66,15 +88,7 @@ class BatchEstimator:
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
             res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
-            outliers: set[int] = set()
-            for _ in range(_OUTLIER_PASSES):  # module batch_outliers
-                found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)
-                if found == outliers:
-                    break
-                outliers = found
-                graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers)
-                res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep,
-                                  check=False)
+            res, graph, outliers = _remove_outliers(prob, lm_facs, graph, res, cfg, rep)
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:
             marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep)  # spinner
