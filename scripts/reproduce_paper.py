@@ -51,13 +51,14 @@ from slamnav.ekf.inputs import clean_imu  # noqa: E402
 from slamnav.ekf.states import build_layout  # noqa: E402
 from slamnav.ins.mechanization import ImuErrorParams, NavState, increments_from_rates, mechanize  # noqa: E402
 from slamnav.progress import NULL_PROGRESS  # noqa: E402
+from slamnav.units import RATIO_TO_PPM, RPS_TO_DPH  # noqa: E402
 
 T_OUT0, T_OUT1 = 200.0, 260.0
 PARAM_NAMES = [f"{b}_{a}" for b in ("gyro_bias", "gyro_scale", "accel_bias", "accel_scale",
                                      "accel_misalign", "gyro_gdep") for a in "xyz"]
-PARAM_UNITS = {"gyro_bias": (180 / math.pi * 3600, "deg/h"), "gyro_scale": (1e6, "ppm"),
-               "accel_bias": (1 / 9.80665e-3, "mg"), "accel_scale": (1e6, "ppm"),
-               "accel_misalign": (1e3, "mrad"), "gyro_gdep": (180 / math.pi * 3600, "deg/h/g")}
+PARAM_UNITS = {"gyro_bias": (RPS_TO_DPH, "deg/h"), "gyro_scale": (RATIO_TO_PPM, "ppm"),
+               "accel_bias": (1 / 9.80665e-3, "mg"), "accel_scale": (RATIO_TO_PPM, "ppm"),
+               "accel_misalign": (1e3, "mrad"), "gyro_gdep": (RPS_TO_DPH, "deg/h/g")}
 
 
 def first_time_staying(t, ok, t_end):

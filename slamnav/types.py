@@ -20,6 +20,7 @@ from typing import Mapping
 
 import numpy as np
 
+from . import units
 from .errors import ConfigError, DataValidationError
 
 # ----------------------------------------------------------------- helpers
@@ -186,7 +187,7 @@ class ImuNoiseSpec:
                             preset: str | None = None) -> "ImuNoiseSpec":
         """From the boundary units of INTERFACES.md: deg/sqrt(h), m/s/sqrt(h), deg/h, mg, ppm,
         mrad (misalignments; NaN = unknown)."""
-        d2r = math.pi / 180.0
+        d2r = units.DEG_TO_RAD
         return ImuNoiseSpec(
             gyro_arw=gyro_arw_deg_per_sqrt_h * d2r / 60.0,
             accel_vrw=accel_vrw_mps_per_sqrt_h / 60.0,
@@ -204,7 +205,7 @@ class ImuNoiseSpec:
 
     def to_boundary_units(self) -> dict[str, float]:
         """The inverse of :meth:`from_boundary_units` (without ``preset``)."""
-        r2d = 180.0 / math.pi
+        r2d = units.RAD_TO_DEG
         return {
             "gyro_arw_deg_per_sqrt_h": self.gyro_arw * r2d * 60.0,
             "accel_vrw_mps_per_sqrt_h": self.accel_vrw * 60.0,
@@ -220,8 +221,8 @@ class ImuNoiseSpec:
         }
 
 
-#: standard gravity, used only for unit conversions (g, mg), never as the navigation gravity
-G0_STD = 9.80665
+#: standard gravity (re-exported from :mod:`slamnav.units`, its home)
+G0_STD = units.G0_STD
 
 
 # ----------------------------------------------------------------- sensor streams

@@ -43,9 +43,9 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
+from ..units import DPH_TO_RPS, PPM_TO_RATIO
 from .config import EkfConfig
 
-DPH = math.pi / 180.0 / 3600.0
 
 #: accelerometer misalignments held by the accel_misalign block (paper's delta_yx, delta_yz,
 #: delta_zx): in FRD they are the entries (row, column) of M_a
@@ -114,7 +114,7 @@ def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
 def gyro_gdep_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     """1-sigma of the g-dependent gyro drift, rad/s per g: ``ekf.gyro_gdep_sigma_dph_per_g``
     when set, else the gyro bias's total sigma (turn-on and in-run) per g."""
-    return (cfg.gyro_gdep_sigma_dph_per_g * DPH if cfg.gyro_gdep_sigma_dph_per_g
+    return (cfg.gyro_gdep_sigma_dph_per_g * DPH_TO_RPS if cfg.gyro_gdep_sigma_dph_per_g
             else noise.gyro_bias_total_sigma)
 
 
@@ -125,8 +125,8 @@ DEFAULT_ACCEL_MISALIGN_RAD = 1.0e-3
 def scale_sigmas(cfg: EkfConfig, noise: ImuNoiseSpec) -> tuple[float, float]:
     """1-sigma (unitless) of the gyro and accelerometer scale factors: the noise spec's, or
     ``ekf.default_scale_sigma_ppm`` where it gives 0."""
-    return (noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6,
-            noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6)
+    return (noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * PPM_TO_RATIO,
+            noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * PPM_TO_RATIO)
 
 
 def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
@@ -170,7 +170,7 @@ def build_consider(cfg: EkfConfig, noise: ImuNoiseSpec, par_index) -> ConsiderNo
     kinds = set(parse_consider_states(cfg.consider_states))
     tau = float(cfg.consider_window_s)
     sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
-    s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH)
+    s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH_TO_RPS)
     s_am = accel_misalign_sigma(cfg, noise)
     c_w = np.full((3, 3), s_mis ** 2)
     if "gyro_misalign" in kinds:  # the diagonal (scale factors) stays consider-noise

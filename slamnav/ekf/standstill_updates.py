@@ -9,19 +9,18 @@ averaged (levelling, static gyro bias) is left out, so no sample is used twice.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from scipy.stats import chi2
 
 from ..ins._kernels import correct_increment, quat_to_dcm_s
 from ..ins.standstill import Standstill
+from ..units import DPH_TO_RPS
 from . import _update
 from .config import EkfConfig
 from .states import StateLayout
 from .zupt import zaru_zhr, zupt_zhr
 
-DPH = math.pi / 180.0 / 3600.0
 
 
 def gated_update(z, H, Rd, nav, par, P, dx_ep, counters, name: str, thr: float,
@@ -89,6 +88,6 @@ class StandstillUpdater:
         self._apply(z, H, Rd, nav, par, P, dx_ep, counters, "zupt")
         w_c, f_c, T = self._mean_signals(self._from[b], b, par)
         quat_to_dcm_s(nav[6], nav[7], nav[8], nav[9], self._R)
-        var = self.layout.qc[6] / T + (self.cfg.zaru_sigma_floor_dph * DPH) ** 2
+        var = self.layout.qc[6] / T + (self.cfg.zaru_sigma_floor_dph * DPH_TO_RPS) ** 2
         z, H, Rd = zaru_zhr(nav[0], self._R, w_c, f_c, self.layout, n, var)
         self._apply(z, H, Rd, nav, par, P, dx_ep, counters, "zaru")

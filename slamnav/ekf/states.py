@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
+from ..units import DPH_TO_RPS, MG_TO_MPS2
 from .config import EkfConfig
 from .consider import (ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states,
                        gyro_gdep_sigma, scale_sigmas)
@@ -60,7 +61,6 @@ PRESET_BLOCKS = {
     "kfgins21": ("gyro_bias", "accel_bias", "gyro_scale", "accel_scale"),
 }
 
-DPH = math.pi / 180.0 / 3600.0
 NAV_BLOCKS = (("pos", 3), ("vel", 3), ("att", 3))
 
 
@@ -202,12 +202,12 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
             sigma0[sl] = np.sqrt(noise.gyro_bias_total_sigma ** 2 + lvl_g)
             decay[sl] = 1.0 / tau if gm and noise.gyro_bias_turn_on_sigma == 0.0 else 0.0
             qc[sl] = noise.gauss_markov_density(
-                _inrun(cfg.gyro_bias_instability_dph, DPH, noise.gyro_bias_sigma), tau) ** 2
+                _inrun(cfg.gyro_bias_instability_dph, DPH_TO_RPS, noise.gyro_bias_sigma), tau) ** 2
         elif nm == "accel_bias":
             sigma0[sl] = np.sqrt(noise.accel_bias_total_sigma ** 2 + lvl_a)
             decay[sl] = 1.0 / tau if gm and noise.accel_bias_turn_on_sigma == 0.0 else 0.0
             qc[sl] = noise.gauss_markov_density(
-                _inrun(cfg.accel_bias_instability_mg, 1e-3 * G0_STD, noise.accel_bias_sigma),
+                _inrun(cfg.accel_bias_instability_mg, MG_TO_MPS2, noise.accel_bias_sigma),
                 tau) ** 2
         else:
             sig = {"gyro_scale": sg, "gyro_scale_vertical": sg, "accel_scale": sa,

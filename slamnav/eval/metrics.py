@@ -32,21 +32,19 @@ absent) and ``truth_lacks`` names it (``"attitude"``, ``"velocity, attitude"``).
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
 
 from ..errors import SlamnavError
-from ..types import G0_STD, FlightLog, LandmarkMap, Trajectory
+from ..types import FlightLog, LandmarkMap, Trajectory
+from ..units import MPS2_TO_MG, PPM_TO_RATIO, RAD_TO_ARCSEC, RPS_TO_DPH
 from .consistency import NAV_DOF, fraction_inside, nees_diag_series, nees_series
 from .align import match_truth
 from .errors import NavErrors, nav_errors, nav_errors_matched, rms
 from .outage import find_outages, outage_errors, outage_summary
 from .trajectory_metrics import ate, local_positions, rpe
 
-ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
-DPH_PER_RADPS = 180.0 / math.pi * 3600.0
 #: time steps of the relative-pose error (s)
 RPE_DELTAS_S = (10.0,)
 #: nearest-neighbour gate for landmarks whose id is not in the true map (m)
@@ -93,8 +91,8 @@ def error_metrics(err: NavErrors) -> dict[str, float]:
         "pos_v_rmse_m": float(rms(dp[:, 2])),
         "pos_3d_rmse_m": float(rms(np.linalg.norm(dp, axis=1))),
         "pos_h_max_m": float(err.horizontal_m.max()) if len(err) else float("nan"),
-        "dlat_rmse_arcsec": float(rms(err.dlla[:, 0]) * ARCSEC_PER_RAD),
-        "dlon_rmse_arcsec": float(rms(err.dlla[:, 1]) * ARCSEC_PER_RAD),
+        "dlat_rmse_arcsec": float(rms(err.dlla[:, 0]) * RAD_TO_ARCSEC),
+        "dlon_rmse_arcsec": float(rms(err.dlla[:, 1]) * RAD_TO_ARCSEC),
         "dh_rmse_m": float(rms(err.dlla[:, 2])),
         "vel_rmse_mps": _rms_present(np.linalg.norm(dv, axis=1)),
         "vel_n_rmse_mps": _rms_present(dv[:, 0]), "vel_e_rmse_mps": _rms_present(dv[:, 1]),
@@ -200,7 +198,7 @@ def level_flight_bias(imu_errors_truth) -> tuple[np.ndarray, np.ndarray] | None:
         G_g = np.asarray(imu_errors_truth["gyro_g_sensitivity_dph_per_g"], float).reshape(3, 3)
         b_a = np.asarray(imu_errors_truth["accel_bias_mg"], float).reshape(3)
         M_a = np.asarray(imu_errors_truth["accel_misalignment_mrad"], float).reshape(3, 3) * 1e-3
-        S_a = np.asarray(imu_errors_truth["accel_scale_factor_ppm"], float).reshape(3) * 1e-6
+        S_a = np.asarray(imu_errors_truth["accel_scale_factor_ppm"], float).reshape(3) * PPM_TO_RATIO
     except (KeyError, TypeError, ValueError):
         return None
     gyro = b_g - G_g[:, 2]
@@ -226,8 +224,8 @@ def bias_metrics(est: Trajectory, imu_errors_truth, truth_at: Trajectory | None 
     tail_est, tail_truth = sel[-tail_n:], np.arange(sel.size)[-tail_n:]
     level = level_flight_bias(imu_errors_truth)
     for j, (field, key, scale, unit) in enumerate((
-            ("gyro_bias", "gyro_bias_dph", DPH_PER_RADPS, "dph"),
-            ("accel_bias", "accel_bias_mg", 1e3 / G0_STD, "mg"))):
+            ("gyro_bias", "gyro_bias_dph", RPS_TO_DPH, "dph"),
+            ("accel_bias", "accel_bias_mg", MPS2_TO_MG, "mg"))):
         v = getattr(est, field)
         const = imu_errors_truth.get(key)
         if v is None or const is None:

@@ -18,6 +18,7 @@ from typing import Mapping
 import numpy as np
 
 from ..io.atomic import atomic_path
+from ..units import MPS2_TO_MG, RAD_TO_DEG, RPS_TO_DPH
 from .consistency import NeesSeries, chi2_interval
 from .errors import NavErrors
 from .outage import OutageResult
@@ -78,7 +79,7 @@ def plot_error_panels(name: str, err: NavErrors, outages: list[tuple[float, floa
         ("position error [m]", err.dp_n, err.pos_sigma_n, ("north", "east", "down"), 1.0),
         ("velocity error [m/s]", err.dv_n, err.vel_sigma_n, ("north", "east", "down"), 1.0),
         ("attitude error [deg]", err.deuler, err.att_sigma, ("roll", "pitch", "yaw"),
-         180.0 / np.pi),
+         RAD_TO_DEG),
     ]
     for r, (title, e, sig, labels, k) in enumerate(groups):
         for c in range(3):
@@ -209,11 +210,10 @@ def plot_tracks(truth_en: np.ndarray, tracks_en: Mapping[str, np.ndarray], path:
 def plot_biases(trajs: Mapping[str, "object"], imu_errors_truth, path: Path) -> Path:
     """Estimated IMU biases (deg/h, mg; body FRD) with ±3σ per estimator against the true
     constant biases (dashed) — the paper's slow (100–140 s) convergence of systematic errors."""
-    from ..types import G0_STD
     plt = _plt()
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
-    groups = (("gyro_bias", "gyro_bias_sigma", "gyro_bias_dph", 180.0 / np.pi * 3600.0, "deg/h"),
-              ("accel_bias", "accel_bias_sigma", "accel_bias_mg", 1e3 / G0_STD, "mg"))
+    groups = (("gyro_bias", "gyro_bias_sigma", "gyro_bias_dph", RPS_TO_DPH, "deg/h"),
+              ("accel_bias", "accel_bias_sigma", "accel_bias_mg", MPS2_TO_MG, "mg"))
     truth = imu_errors_truth or {}
     for r, (f, fs, key, scale, unit) in enumerate(groups):
         for c, axn in enumerate("xyz"):

@@ -22,9 +22,9 @@ import numpy as np
 
 from ..ins.standstill import StillThresholds, detect_standstills, gnss_confirmed
 from ..types import FlightLog
+from ..units import DPH_TO_RPS
 from .keys import V, X
 
-DPH = math.pi / 180.0 / 3600.0
 
 
 def standstill_factors(log: FlightLog, kf_t: np.ndarray, v_sigma_mps: float,
@@ -47,7 +47,7 @@ def standstill_factors(log: FlightLog, kf_t: np.ndarray, v_sigma_mps: float,
             if i == 0:
                 continue
             dt = float(kf_t[k] - kf_t[ks[i - 1]])
-            sig = np.r_[np.full(3, math.hypot(rot_sigma_dph * DPH * dt, arw * math.sqrt(dt))),
+            sig = np.r_[np.full(3, math.hypot(rot_sigma_dph * DPH_TO_RPS * dt, arw * math.sqrt(dt))),
                         np.full(3, max(v_sigma_mps * dt, 1e-6))]
             out[int(k)].append(gtsam.BetweenFactorPose3(X(int(ks[i - 1])), X(int(k)), gtsam.Pose3(),
                                                         gtsam.noiseModel.Diagonal.Sigmas(sig)))

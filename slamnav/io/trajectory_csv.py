@@ -12,30 +12,28 @@ float64 apart from the Euler <-> quaternion conversion.
 from __future__ import annotations
 
 import io
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LogFormatError
 from ..frames import euler_to_quat, wrap_pi
-from ..types import G0_STD, Trajectory
+from ..types import Trajectory
+from ..units import MPS2_TO_MG, RAD_TO_DEG, RPS_TO_DPH
 from .csv_table import read_float_table, write_csv_table
 from .inputs import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
                 "yaw_deg")
-_DPH = 180.0 / math.pi * 3600.0  # rad/s -> deg/h
-_MG = 1e3 / G0_STD  # m/s^2 -> mg
 #: (field of Trajectory, column names, scale from internal units to the column's unit)
 EXTRA_GROUPS = (
     ("pos_sigma_n", ("sd_n", "sd_e", "sd_d"), 1.0),
     ("vel_sigma_n", ("sd_vn", "sd_ve", "sd_vd"), 1.0),
-    ("att_sigma", ("sd_roll", "sd_pitch", "sd_yaw"), 180.0 / math.pi),
-    ("gyro_bias", ("bg_x", "bg_y", "bg_z"), _DPH),
-    ("accel_bias", ("ba_x", "ba_y", "ba_z"), _MG),
-    ("gyro_bias_sigma", ("sd_bg_x", "sd_bg_y", "sd_bg_z"), _DPH),
-    ("accel_bias_sigma", ("sd_ba_x", "sd_ba_y", "sd_ba_z"), _MG),
+    ("att_sigma", ("sd_roll", "sd_pitch", "sd_yaw"), RAD_TO_DEG),
+    ("gyro_bias", ("bg_x", "bg_y", "bg_z"), RPS_TO_DPH),
+    ("accel_bias", ("ba_x", "ba_y", "ba_z"), MPS2_TO_MG),
+    ("gyro_bias_sigma", ("sd_bg_x", "sd_bg_y", "sd_bg_z"), RPS_TO_DPH),
+    ("accel_bias_sigma", ("sd_ba_x", "sd_ba_y", "sd_ba_z"), MPS2_TO_MG),
 )
 
 

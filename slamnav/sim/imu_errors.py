@@ -39,12 +39,9 @@ from scipy.signal import lfilter
 
 from ..errors import ConfigError
 from ..imu_presets import PRESETS as NOISE_PRESETS
-from ..types import G0_STD, ImuNoiseSpec
+from ..types import ImuNoiseSpec
+from ..units import DEG_TO_RAD, DPH_TO_RPS, G0_STD, MG_TO_MPS2, PPM_TO_RATIO, RATIO_TO_PPM
 from .scenario import ImuSpec
-
-D2R = math.pi / 180.0
-DPH = D2R / 3600.0  # deg/h -> rad/s
-MG = 1e-3 * G0_STD  # mg -> m/s^2
 
 #: error magnitudes not covered by slamnav.imu_presets, per grade
 _EXTRA = {
@@ -175,14 +172,14 @@ def _offdiag(rng, sigma):
 def draw(mag: ImuErrorMagnitudes, rng: np.random.Generator) -> DrawnErrors:
     """Draw the constant error terms (always the same number of draws, in a fixed order)."""
     return DrawnErrors(
-        b_g=rng.normal(0.0, 1.0, 3) * mag.gyro_bias_dph * DPH,
-        b_a=rng.normal(0.0, 1.0, 3) * mag.accel_bias_mg * MG,
-        S_g=rng.normal(0.0, 1.0, 3) * mag.gyro_scale_ppm * 1e-6,
-        S_a=rng.normal(0.0, 1.0, 3) * mag.accel_scale_ppm * 1e-6,
+        b_g=rng.normal(0.0, 1.0, 3) * mag.gyro_bias_dph * DPH_TO_RPS,
+        b_a=rng.normal(0.0, 1.0, 3) * mag.accel_bias_mg * MG_TO_MPS2,
+        S_g=rng.normal(0.0, 1.0, 3) * mag.gyro_scale_ppm * PPM_TO_RATIO,
+        S_a=rng.normal(0.0, 1.0, 3) * mag.accel_scale_ppm * PPM_TO_RATIO,
         M_g=_offdiag(rng, mag.gyro_misalignment_mrad * 1e-3),
         M_a=_offdiag(rng, mag.accel_misalignment_mrad * 1e-3),
-        G_g=rng.normal(0.0, 1.0, (3, 3)) * mag.gyro_g_sensitivity_dph_per_g * DPH,
-        A_g=rng.normal(0.0, 1.0, 3) * mag.gyro_anisoelastic_dph_per_g2 * DPH,
+        G_g=rng.normal(0.0, 1.0, (3, 3)) * mag.gyro_g_sensitivity_dph_per_g * DPH_TO_RPS,
+        A_g=rng.normal(0.0, 1.0, 3) * mag.gyro_anisoelastic_dph_per_g2 * DPH_TO_RPS,
     )
 
 
@@ -226,11 +223,11 @@ def apply(omega_ib_b, f_b, e: DrawnErrors, bias_g, bias_a, noise_g, noise_a):
 def limit(gyro, accel, mag: ImuErrorMagnitudes, *, saturation: bool, quantization: bool):
     """Clip to the measurement range and round to the LSB (each optional)."""
     if saturation:
-        gyro = np.clip(gyro, -mag.gyro_range_dps * D2R, mag.gyro_range_dps * D2R)
+        gyro = np.clip(gyro, -mag.gyro_range_dps * DEG_TO_RAD, mag.gyro_range_dps * DEG_TO_RAD)
         accel = np.clip(accel, -mag.accel_range_g * G0_STD, mag.accel_range_g * G0_STD)
     if quantization:
         if mag.gyro_lsb_dps > 0:
-            q = mag.gyro_lsb_dps * D2R
+            q = mag.gyro_lsb_dps * DEG_TO_RAD
             gyro = np.round(gyro / q) * q
         if mag.accel_lsb_mps2 > 0:
             accel = np.round(accel / mag.accel_lsb_mps2) * mag.accel_lsb_mps2
@@ -251,14 +248,14 @@ def truth_dict(spec: ImuSpec, mag: ImuErrorMagnitudes, e: DrawnErrors) -> dict:
         "model": "omega_m = (I+S_g+M_g) omega + b_g + b_g_inrun(t) + G_g f/g0 + "
                  "A_g [fy fz, fz fx, fx fy]/g0^2 + n_g; "
                  "f_m = (I+S_a+M_a) f + b_a + b_a_inrun(t) + n_a",
-        "gyro_bias_dph": r(e.b_g / DPH),
-        "accel_bias_mg": r(e.b_a / MG),
-        "gyro_scale_factor_ppm": r(e.S_g * 1e6),
-        "accel_scale_factor_ppm": r(e.S_a * 1e6),
+        "gyro_bias_dph": r(e.b_g / DPH_TO_RPS),
+        "accel_bias_mg": r(e.b_a / MG_TO_MPS2),
+        "gyro_scale_factor_ppm": r(e.S_g * RATIO_TO_PPM),
+        "accel_scale_factor_ppm": r(e.S_a * RATIO_TO_PPM),
         "gyro_misalignment_mrad": r(e.M_g * 1e3),
         "accel_misalignment_mrad": r(e.M_a * 1e3),
-        "gyro_g_sensitivity_dph_per_g": r(e.G_g / DPH),
-        "gyro_anisoelastic_dph_per_g2": r(e.A_g / DPH),
+        "gyro_g_sensitivity_dph_per_g": r(e.G_g / DPH_TO_RPS),
+        "gyro_anisoelastic_dph_per_g2": r(e.A_g / DPH_TO_RPS),
         "gyro_bias_inrun_model": spec.bias_model,
         "gyro_bias_instability_dph": mag.gyro_bias_instability_dph,
         "accel_bias_instability_mg": mag.accel_bias_instability_mg,

@@ -22,6 +22,7 @@ from ..io.native import write_flightlog
 from ..io.trajectory_csv import write_trajectory_csv
 from ..progress import NULL_PROGRESS
 from ..types import FlightLog, FlightMeta, ImuSamples, Trajectory
+from ..units import DPH_TO_RPS, MG_TO_MPS2
 from . import imu_errors
 from .dynamics import fly, start_lla
 from .gnss import simulate_gnss
@@ -62,9 +63,9 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
         task.advance(1)
     mag = imu_errors.magnitudes(imu)
     drawn = imu_errors.draw(mag, rng_imu)
-    inrun_g = imu_errors.bias_process(n, dt, mag.gyro_bias_instability_dph * imu_errors.DPH,
+    inrun_g = imu_errors.bias_process(n, dt, mag.gyro_bias_instability_dph * DPH_TO_RPS,
                                       mag.bias_corr_time_s, imu.bias_model, rng_imu)
-    inrun_a = imu_errors.bias_process(n, dt, mag.accel_bias_instability_mg * imu_errors.MG,
+    inrun_a = imu_errors.bias_process(n, dt, mag.accel_bias_instability_mg * MG_TO_MPS2,
                                       mag.bias_corr_time_s, imu.bias_model, rng_imu)
     noise_g = imu_errors.white_noise(n, dt, mag.gyro_arw_deg_per_sqrt_h * math.pi / 180 / 60,
                                      rng_imu)

@@ -11,14 +11,13 @@ import rerun as rr
 
 from ..eval.consistency import chi2_interval, nees_series as nees_of
 from ..eval.errors import NavErrors
-from ..types import G0_STD, Trajectory
+from ..types import Trajectory
+from ..units import MPS2_TO_MG, RAD_TO_DEG, RPS_TO_DPH
 from . import paths as P
 from .scene import decimate
 
 #: at most this many samples per logged series
 MAX_SAMPLES = 6000
-DPH = 180.0 / np.pi * 3600.0
-MG = 1e3 / G0_STD
 
 
 def _send(rec: rr.RecordingStream, entity: str, t: np.ndarray, values: np.ndarray) -> None:
@@ -47,7 +46,7 @@ def log_errors(rec: rr.RecordingStream, name: str, err: NavErrors, k: int) -> No
     col = P.color(name, k)
     groups = {"pos": (err.dp_n, err.pos_sigma_n, 1.0),
               "vel": (err.dv_n, err.vel_sigma_n, 1.0),
-              "att": (err.deuler, err.att_sigma, 180.0 / np.pi)}
+              "att": (err.deuler, err.att_sigma, RAD_TO_DEG)}
     for g, (e, sig, scale) in groups.items():
         for c, comp in enumerate(P.ERROR_GROUPS[g][1]):
             ent = P.error_series(g, comp, name)
@@ -104,8 +103,8 @@ def log_diagnostics(rec: rr.RecordingStream, name: str, diagnostics, k: int) -> 
 def log_biases(rec: rr.RecordingStream, name: str, tr: Trajectory, k: int,
                imu_errors_truth) -> None:
     col = P.color(name, k)
-    for field, kind, scale, key in (("gyro_bias", "gyro_dph", DPH, "gyro_bias_dph"),
-                                    ("accel_bias", "accel_mg", MG, "accel_bias_mg")):
+    for field, kind, scale, key in (("gyro_bias", "gyro_dph", RPS_TO_DPH, "gyro_bias_dph"),
+                                    ("accel_bias", "accel_mg", MPS2_TO_MG, "accel_bias_mg")):
         v = getattr(tr, field)
         if v is None:
             continue

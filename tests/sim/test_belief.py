@@ -12,6 +12,7 @@ import pytest
 from slamnav.imu_presets import preset
 from slamnav.sim import imu_errors
 from slamnav.sim.scenario import ImuErrorsSpec, ImuSpec
+from slamnav.units import DPH_TO_RPS
 
 
 @pytest.mark.parametrize("grade", ["tactical", "consumer-mems"])
@@ -36,7 +37,7 @@ def test_belief_matches_the_drawn_distributions(grade):
     assert tau == mag.bias_corr_time_s
     x0, w = [], []
     for _ in range(1500):
-        x = imu_errors.bias_process(2, dt, mag.gyro_bias_instability_dph * imu_errors.DPH, tau,
+        x = imu_errors.bias_process(2, dt, mag.gyro_bias_instability_dph * DPH_TO_RPS, tau,
                                     "gauss-markov", rng)
         x0.append(x[0])
         w.append(x[1] - math.exp(-dt / tau) * x[0])
@@ -53,7 +54,7 @@ def test_belief_follows_overrides_random_walk_presets_and_perfect():
     spec = ImuSpec(grade="tactical", bias_model="random-walk",
                    errors=ImuErrorsSpec(gyro_bias_dph=5.0, gyro_misalignment_mrad=2.0))
     b = imu_errors.belief(spec, imu_errors.magnitudes(spec))
-    assert b.gyro_bias_turn_on_sigma == pytest.approx(5.0 * imu_errors.DPH, rel=1e-14)
+    assert b.gyro_bias_turn_on_sigma == pytest.approx(5.0 * DPH_TO_RPS, rel=1e-14)
     assert b.gyro_misalign_sigma == pytest.approx(2e-3, rel=1e-14)
     assert b.preset is None  # overridden: no longer the grade
     # random walk from 0 reaching the instability after an hour: ImuNoiseSpec's infinite tau
