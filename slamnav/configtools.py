@@ -157,14 +157,6 @@ def dumps_toml(data: dict) -> str:
     return tomli_w.dumps(data)
 
 
-def check_positive(value: float, key: str, *, source=None, allow_zero: bool = False) -> None:
-    """Raise ConfigError unless ``value`` is finite and > 0 (>= 0 with ``allow_zero``)."""
-    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    if not ok:
-        raise ConfigError(f"must be {'>= 0' if allow_zero else '> 0'}, got {value}",
-                          source=source, key=key)
-
-
 def toml_key_line(path: str | Path, key: str) -> int | None:
     """1-based line of the TOML file ``path`` where the dotted ``key`` (``ekf.init_pos_sigma_m``,
     ``imu.noise.gyro_arw_deg_per_sqrt_h``) is written: the first ``leaf =`` after the header of

@@ -120,14 +120,6 @@ def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ex
 
 
 @njit(cache=True)
-def nis_kernel(P, z, H, Rd):
-    S = H @ P @ H.T
-    for i in range(z.size):
-        S[i, i] += Rd[i]
-    return quad_form_inv(cholesky(S), z)
-
-
-@njit(cache=True)
 def _innovation_cov(P, H, Rd):
     m = H.shape[0]
     PHt = P @ H.T

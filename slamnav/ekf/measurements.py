@@ -79,8 +79,3 @@ def joseph_update(P, H, R, z):
     Pn = 0.5 * (Pn + Pn.T)
     nis = float(z @ np.linalg.solve(S, z))
     return dx, Pn, nis, S
-
-
-def nis_of(P, H, R, z) -> float:
-    S = H @ P @ H.T + R
-    return float(z @ np.linalg.solve(0.5 * (S + S.T), z))

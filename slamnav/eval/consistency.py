@@ -83,14 +83,3 @@ def fraction_inside(values: np.ndarray, dof: int, probability: float = 0.95) -> 
         return float("nan")
     lo, hi = chi2_interval(dof, probability)
     return float(np.mean((v >= lo) & (v <= hi)))
-
-
-def nis_summary(values: np.ndarray, dof: int, probability: float = 0.95) -> dict[str, float]:
-    """Mean NIS, the fraction of innovations inside the per-epoch χ²(dof) interval, and that
-    interval, for a series of normalised innovation squared values."""
-    v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
-    lo, hi = chi2_interval(dof, probability)
-    return {"mean": float(np.mean(v)) if v.size else float("nan"),
-            "frac_inside": fraction_inside(v, dof, probability), "lo": lo, "hi": hi,
-            "n": int(v.size)}

@@ -88,11 +88,6 @@ def markdown_table(metrics: Mapping[str, Mapping]) -> str:
     return "\n".join(out)
 
 
-def table_keys(metrics: Mapping[str, Mapping]) -> list[str]:
-    """The metrics keys a table of ``metrics`` shows, in row order."""
-    return [k for k, _ in TABLE_ROWS if any(k in m for m in metrics.values())]
-
-
 def outage_markdown(metrics: Mapping[str, Mapping]) -> str:
     """Per-outage table (KF-GINS protocol): one row per outage, maximum / end horizontal error
     per run, from the ``outage_<k>_*`` keys; '' when no run has an outage."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import geo
 from ..errors import DataValidationError
-from ..frames import quat_normalize, quat_to_dcm, skew
+from ..frames import quat_normalize, skew
 from . import _kernels
 
 RATE_INTEGRATION = ("trapezoid", "rectangular")
@@ -140,12 +140,3 @@ def nav_derivatives(lla, v_n, R_nb, omega_ib_b, f_b):
     v_dot = R_nb @ np.asarray(f_b, float) - np.cross(2.0 * w_ie + w_en, v_n) + geo.gravity_n(lat, h)
     R_dot = R_nb @ skew(np.asarray(omega_ib_b, float)) - skew(w_ie + w_en) @ R_nb
     return lla_dot, v_dot, R_dot
-
-
-def nav_state_arrays(out: np.ndarray):
-    """Split a (N, 10) mechanization output into ``(lla, v_n, q_nb)``."""
-    return out[:, 0:3], out[:, 3:6], out[:, 6:10]
-
-
-def R_nb_of(out_row) -> np.ndarray:
-    return quat_to_dcm(np.asarray(out_row, float)[6:10])

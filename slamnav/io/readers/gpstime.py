@@ -65,10 +65,6 @@ def unix_utc_to_gps_seconds(unix_s: float) -> float:
     return utc + gps_minus_utc(utc)
 
 
-def week_sow_to_gps_seconds(week: int, sow: float) -> float:
-    return week * SECONDS_PER_WEEK + sow
-
-
 def split_seconds(text: str) -> tuple[int, float]:
     """``"39.749"`` -> ``(39, 0.749)`` exactly as written (no binary rounding of the whole part).
     Raises ValueError for anything but a plain non-negative decimal."""
