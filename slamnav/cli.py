@@ -1,4 +1,4 @@
-"""The command line (INTERFACES.md "Commands"). The only module that prints to the user or exits.
+"""The command line (README.md "The command line"). The only module that prints to the user or exits.
 
 Heavy packages (gtsam, open3d, rerun, the estimators) are imported inside the commands, so
 ``slamnav --help`` is fast. A :class:`~slamnav.errors.SlamnavError` or an ``OSError`` becomes one
@@ -31,18 +31,6 @@ _state = {"quiet": False, "verbose": False}
 def _progress():
     from .progress import TqdmProgress
     return TqdmProgress(disable=_state["quiet"])
-
-
-def _need(module: str, feature: str):
-    """Import a part of slamnav that later work may not have built yet."""
-    import importlib
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as e:
-        if e.name and (e.name == module or module.startswith(e.name + ".")):
-            from .errors import NotBuiltError
-            raise NotBuiltError(f"{feature} is not built yet in this version of slamnav") from None
-        raise
 
 
 def _fail(msg: str, code: int = EXIT_USER_ERROR) -> None:
@@ -125,7 +113,7 @@ def simulate(scenario: str = typer.Argument(..., help="Scenario TOML file, or a 
              seed: int = typer.Option(0, "--seed", help="Seed of the one random generator."),
              duration: Optional[float] = typer.Option(None, "--duration", help="Cut the flight to S seconds.")):
     """Simulate a flight: flight.h5, truth.csv, landmarks_truth.csv, imu_errors_truth.json."""
-    simmod = _need("slamnav.sim", "the simulator")
+    from . import sim as simmod
     sc = simmod.load_scenario(simmod.scenario_path(scenario))
     log = simmod.simulate(sc, seed=seed, duration_s=duration, progress=_progress())
     paths = simmod.write_simulation(log, out)
@@ -167,7 +155,8 @@ def run(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate fold
 def eval_(dirs: List[Path] = typer.Argument(..., help="Finished run folders."),
           out: Optional[Path] = typer.Option(None, "--out", help="Where to write plots (default: the first run folder's parent /eval).")):
     """Compare finished runs against truth: a table and PNG plots."""
-    rep = _need("slamnav.eval.compare", "evaluation (slamnav eval)").evaluate_run_dirs(list(dirs), out, _progress())
+    from .eval.compare import evaluate_run_dirs
+    rep = evaluate_run_dirs(list(dirs), out, _progress())
     typer.echo(rep.table_text)
     for p in rep.plots:
         typer.echo(str(p))
@@ -178,7 +167,7 @@ def eval_(dirs: List[Path] = typer.Argument(..., help="Finished run folders."),
 def import_(manifest: Path = typer.Argument(..., help="Dataset manifest (.toml)."),
             out: Path = typer.Option(..., "--out", help="Native log file to write (.h5).")):
     """Convert a real log (via its manifest) to the native format."""
-    load_manifest = _need("slamnav.io.manifest", "the dataset manifest reader").load_manifest
+    from .io.manifest import load_manifest
     from .io.native import write_flightlog
     log = load_manifest(manifest)
     p = write_flightlog(log, out)
@@ -192,7 +181,8 @@ def view(path: Path = typer.Argument(..., help="Rerun recording (.rrd).")):
     """Open a recording in the rerun viewer (or explain how on a headless machine)."""
     if not path.is_file():
         raise SlamnavError(f"{path}: file not found")
-    typer.echo(_need("slamnav.viz.viewer", "the viewer launcher").open_viewer(path))
+    from .viz.viewer import open_viewer
+    typer.echo(open_viewer(path))
 
 
 @app.command()
@@ -200,7 +190,8 @@ def view(path: Path = typer.Argument(..., help="Rerun recording (.rrd).")):
 def demo(out: Path = typer.Option(Path("demo_out"), "--out", help="Output folder."),
          quick: bool = typer.Option(False, "--quick", help="A shorter flight (for smoke tests).")):
     """Simulate the default flight, run every estimator, evaluate, write report + demo.rrd."""
-    s = _need("slamnav.demo", "the full demo").run_demo(out, _progress(), quick=quick)
+    from .demo import run_demo
+    s = run_demo(out, _progress(), quick=quick)
     typer.echo(s.table_text)
     m = s.mapping
     if m is not None and "batch" in m.run_dirs:
@@ -270,7 +261,8 @@ def batch(logs: List[Path] = typer.Argument(..., help="Logs or manifests."),
           workers: Optional[int] = typer.Option(None, "--workers", help="Local workers (default: cores)."),
           config: Optional[Path] = typer.Option(None, "--config")):
     """Run one estimator over many flights on Dask; DIR/summary.csv."""
-    rep = _need("slamnav.fleet.batch", "fleet processing (slamnav batch)").run_batch(list(logs), estimator, out, _config(config), scheduler=scheduler,
+    from .fleet.batch import run_batch
+    rep = run_batch(list(logs), estimator, out, _config(config), scheduler=scheduler,
                     workers=workers, progress=_progress())
     typer.echo(rep.table_text)
     if rep.interrupted:
@@ -292,7 +284,8 @@ def montecarlo(scenario: str = typer.Argument(...),
                seed0: int = typer.Option(0, "--seed0", help="Seed of the first run (runs use seed0, seed0+1, ...)."),
                config: Optional[Path] = typer.Option(None, "--config")):
     """Monte-Carlo: N seeds of a scenario, estimators on each, NEES/NIS against chi-square bounds."""
-    rep = _need("slamnav.fleet.montecarlo", "Monte-Carlo processing").run_montecarlo(scenario, runs, list(estimator), out, _config(config), scheduler=scheduler,
+    from .fleet.montecarlo import run_montecarlo
+    rep = run_montecarlo(scenario, runs, list(estimator), out, _config(config), scheduler=scheduler,
                          workers=workers, seed0=seed0, duration_s=duration, progress=_progress())
     typer.echo(rep.table_text)
     if rep.interrupted:

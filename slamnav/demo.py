@@ -2,7 +2,7 @@
 
 Steps: simulate the ``paper_uav`` scenario (seed 0; ``quick`` cuts it to ``QUICK_DURATION_S``)
 into ``OUT/sim/``; run every estimator (``ekf``, ``ekf-rts``, ``batch``, ``isam2``, ``fixed-lag``)
-through the pipeline into ``OUT/runs/<name>/`` (each with its own ``run.rrd``, INTERFACES.md); fly the short
+through the pipeline into ``OUT/runs/<name>/`` (each with its own ``run.rrd``, docs/evaluation.md); fly the short
 ``demo_mapping`` survey and smooth it with and without landmarks (``OUT/mapping/``,
 :mod:`slamnav.demo_mapping`: ``paper_uav`` has no landmarks); evaluate the finished runs (``OUT/eval/``: table and plots); write
 ``OUT/report.md`` (table, plots, the status of every estimator) and ``OUT/demo.rrd`` (one rerun
@@ -50,10 +50,7 @@ class DemoSummary:
 def simulate_scenario(scenario: str, seed: int, out_dir: Path, progress, *,
                       duration_s: float | None = None):
     """Simulate a shipped scenario into ``out_dir``; returns (log, path of the native log)."""
-    try:
-        from . import sim
-    except ImportError as e:
-        raise NotBuiltError(f"the simulator is not built yet ({e})") from None
+    from . import sim
     sc = sim.load_scenario(sim.scenario_path(scenario))
     log = sim.simulate(sc, seed=seed, duration_s=duration_s, progress=progress)
     paths = sim.write_simulation(log, out_dir)

@@ -102,11 +102,4 @@ def get_estimator(name: str) -> Estimator:
         raise UnknownEstimatorError(
             f"unknown estimator {name!r}; choose one of: {', '.join(REGISTRY)}")
     mod_name, factory = REGISTRY[name].split(":")
-    try:
-        mod = importlib.import_module(mod_name)
-    except ModuleNotFoundError as e:
-        if e.name and e.name.startswith("slamnav"):
-            from .errors import NotBuiltError
-            raise NotBuiltError(f"estimator {name!r} is not built yet in this version") from None
-        raise
-    return getattr(mod, factory)(name)
+    return getattr(importlib.import_module(mod_name), factory)(name)

@@ -1,6 +1,6 @@
 """IMU grade presets (the noise model an estimator believes, and the simulator's defaults).
 
-Values are in the boundary units of INTERFACES.md. Sources (typical data-sheet figures; a preset
+Values are in the boundary units of docs/conventions.md. Sources (typical data-sheet figures; a preset
 is a class of sensor, not one part number):
 
 - ``navigation``: ring-laser-gyro navigation grade, Honeywell HG9900 class (gyro bias stability

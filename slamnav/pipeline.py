@@ -1,4 +1,4 @@
-"""Run an estimator on a flight log and write its output folder (INTERFACES.md "Run outputs").
+"""Run an estimator on a flight log and write its output folder (docs/architecture.md).
 
 ``run_log_to_dir`` is the one place that turns a :class:`RunResult` into files: trajectory.csv,
 ``trajectory_<name>.csv`` per extra trajectory (iSAM2's ``smoothed``, ekf-rts's ``forward``),

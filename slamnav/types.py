@@ -90,7 +90,7 @@ def _freeze_mapping(m: Mapping | None) -> Mapping:
 class ImuNoiseSpec:
     """Stochastic model of an IMU in SI units (the filter's and the graph's belief).
 
-    The boundary units of INTERFACES.md (deg/sqrt(h), m/s/sqrt(h), deg/h, mg, ppm) are converted
+    The boundary units of docs/conventions.md (deg/sqrt(h), m/s/sqrt(h), deg/h, mg, ppm) are converted
     by :meth:`from_boundary_units`; presets live in :mod:`slamnav.imu_presets`.
     """
 
@@ -185,7 +185,7 @@ class ImuNoiseSpec:
                             gyro_misalign_sigma_mrad: float = math.nan,
                             accel_misalign_sigma_mrad: float = math.nan,
                             preset: str | None = None) -> "ImuNoiseSpec":
-        """From the boundary units of INTERFACES.md: deg/sqrt(h), m/s/sqrt(h), deg/h, mg, ppm,
+        """From the boundary units of docs/conventions.md: deg/sqrt(h), m/s/sqrt(h), deg/h, mg, ppm,
         mrad (misalignments; NaN = unknown)."""
         d2r = units.DEG_TO_RAD
         return ImuNoiseSpec(

@@ -118,7 +118,7 @@ def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
         assert f"\n{ent} rows=" in "\n" + summary, ent
     assert "/world/isam2" not in summary
     _check_mapping_stage(s)
-    # INTERFACES.md: every run folder of the demo has its own run.rrd with that run in it
+    # every run folder of the demo has its own run.rrd with that run in it
     for name in ("ekf", "batch"):
         rrd = s.run_dirs[name] / "run.rrd"
         assert "1 file verified" in _rerun_verify(rrd)
@@ -129,7 +129,7 @@ def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_full_demo(tmp_path):
     s = run_demo(tmp_path / "demo")
-    assert tuple(s.status) == DEMO_ESTIMATORS  # "run every estimator" (INTERFACES.md)
+    assert tuple(s.status) == DEMO_ESTIMATORS  # "run every estimator" (docs/evaluation.md)
     assert set(s.status.values()) == {STATUS_OK}
     _check_mapping_stage(s)
     _check_report_equals_metrics_json(s)

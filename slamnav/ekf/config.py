@@ -18,7 +18,7 @@ RATE_INTEGRATION = ("trapezoid", "rectangular")
 
 @dataclass(frozen=True)
 class EkfConfig:
-    #: state layout: a preset ("paper25" default = layout B of PAPER.md, 25 states; "paper25a" =
+    #: state layout: a preset ("paper25" default = layout B of docs/ekf.md, 25 states; "paper25a" =
     #: layout A; "ins15" biases only; "kfgins21" biases + scale factors) or block names joined by
     #: "+", e.g. "gyro_bias+accel_bias+accel_scale"
     states: str = "paper25"

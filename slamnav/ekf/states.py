@@ -19,7 +19,7 @@ gyro_gdep_vertical    1     g-dependent drift, vertical gyro       none (random 
 
 "Vertical gyro" is the paper's y (normal) axis = body FRD -z. Noise inputs: gyro and
 accelerometer white noise (3 + 3) plus one driving noise per triad block, so the default
-``paper25`` (layout B of PAPER.md) has 25 states and 21 noise inputs, as has ``paper25a``.
+``paper25`` (layout B of docs/ekf.md) has 25 states and 21 noise inputs, as has ``paper25a``.
 """
 
 from __future__ import annotations

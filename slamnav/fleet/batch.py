@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..config import SlamnavConfig
 from ..estimator import REGISTRY
-from ..errors import NotBuiltError, UnknownEstimatorError
+from ..errors import UnknownEstimatorError
 from ..progress import NULL_PROGRESS, Progress
 from .cluster import dask_client
 from .execute import DEFAULT_RETRIES, Job, Outcome, outcome_payload, run_jobs
@@ -56,15 +56,11 @@ class BatchReport(RowCounts):
 
 
 def check_estimator(name: str) -> None:
-    """Fail once, in the client, for an unknown or unbuilt estimator (without importing it:
-    the workers do that)."""
-    import importlib.util
+    """Fail once, in the client, for an unknown estimator (without importing it: the workers
+    do that)."""
     if name not in REGISTRY:
         raise UnknownEstimatorError(
             f"unknown estimator {name!r}; choose one of: {', '.join(REGISTRY)}")
-    module = REGISTRY[name].split(":")[0]
-    if importlib.util.find_spec(module) is None:
-        raise NotBuiltError(f"estimator {name!r} is not built yet in this version")
 
 
 def _safe(name: str) -> str:

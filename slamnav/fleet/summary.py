@@ -1,7 +1,7 @@
 """One row per flight: the fleet's ``summary.csv`` and the table printed after a batch.
 
 Columns, in this order: ``flight, estimator, status, reason, wall_s, skipped, input, out_dir``,
-then one column per scalar metric found in any row (the INTERFACES.md headline metrics first,
+then one column per scalar metric found in any row (the headline metrics first,
 then the others alphabetically). ``status`` is ``ok``, ``failed`` or ``not run`` (the batch was
 interrupted before the flight finished); ``reason`` says why a flight failed or did not run;
 ``skipped`` is ``true`` for flights whose outputs were already complete and were not recomputed.
@@ -27,7 +27,7 @@ STATUS_NOT_RUN = "not run"
 STATUSES = (STATUS_OK, STATUS_FAILED, STATUS_NOT_RUN)
 
 BASE_COLUMNS = ("flight", "estimator", "status", "reason", "wall_s", "skipped", "input", "out_dir")
-#: metrics shown first (INTERFACES.md "metrics.json") and in the printed table
+#: metrics shown first (docs/evaluation.md "metrics.json keys") and in the printed table
 HEADLINE_METRICS = ("pos_h_rmse_m", "pos_v_rmse_m", "vel_rmse_mps", "att_rmse_deg",
                     "yaw_rmse_deg", "nees_mean", "map_rmse_m")
 TABLE_METRICS = ("pos_h_rmse_m", "pos_v_rmse_m", "vel_rmse_mps", "att_rmse_deg", "nees_mean")

@@ -49,7 +49,7 @@ class GraphConfig:
     #: pixel landmarks: minimum parallax (deg) between sightings before triangulating
     landmark_min_parallax_deg: float = 2.0
     #: 1-sigma of the preintegration's integration noise, m/s/sqrt(s) (its square >= 1e-6, see
-    #: DESIGN.md: smaller values make 4.3's Cholesky fail)
+    #: docs/graph.md: smaller values make 4.3's Cholesky fail)
     integration_sigma: float = 1e-3
     #: start-up prior: roll/pitch 1-sigma (deg) from the levelling
     prior_tilt_sigma_deg: float = 2.0

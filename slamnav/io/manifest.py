@@ -1,4 +1,4 @@
-"""The dataset manifest (INTERFACES.md): a TOML file that points slamnav at real logs.
+"""The dataset manifest (docs/bring_your_own_flight.md): a TOML file that points slamnav at real logs.
 
 ``load_manifest(path)`` reads the files it names, puts every stream on one clock and returns a
 :class:`~slamnav.types.FlightLog`:

@@ -1,4 +1,4 @@
-"""The run folder's life cycle (INTERFACES.md "Run outputs"): checked before any work, written
+"""The run folder's life cycle (docs/architecture.md): checked before any work, written
 into a fresh temporary sibling, swapped in at the end.
 
 - :func:`open_run_folder` checks ``--out`` (a folder or nothing yet) and the recording path (a

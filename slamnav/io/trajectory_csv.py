@@ -1,4 +1,4 @@
-"""The trajectory CSV layout of INTERFACES.md (``trajectory.csv``, ``truth.csv``).
+"""The trajectory CSV layout (units of docs/conventions.md) (``trajectory.csv``, ``truth.csv``).
 
 First ten columns ``t,lat_deg,lon_deg,h_m,v_n,v_e,v_d,roll_deg,pitch_deg,yaw_deg``; then the
 named extras where the trajectory has them: ``sd_n,sd_e,sd_d`` (m), ``sd_vn,sd_ve,sd_vd`` (m/s),

@@ -1,4 +1,4 @@
-"""Map export: ``map.csv`` (geodetic, the INTERFACES.md layout) and ``.ply`` point clouds
+"""Map export: ``map.csv`` (geodetic, the layout of docs/evaluation.md "Map export") and ``.ply`` point clouds
 (open3d) in a local ENU frame.
 
 ``map.csv``: header ``id,lat_deg,lon_deg,h_m,sd_n,sd_e,sd_d``; one row per landmark; the sigmas are

@@ -1,4 +1,4 @@
-"""Terminal guidance: the modified method of required accelerations (PAPER.md, "Guidance").
+"""Terminal guidance: the modified method of required accelerations (docs/simulator.md, "Guidance").
 
 The required acceleration is the minimum-effort (E-guidance / ZEM-ZEV) solution that brings the
 point mass from ``(r, v)`` to ``(r_f, v_f)`` in the time to go ``t_go``::

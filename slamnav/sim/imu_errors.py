@@ -1,4 +1,4 @@
-"""The simulator's IMU error model (PAPER.md "Instrument errors"), grade presets, and drawing.
+"""The simulator's IMU error model (docs/simulator.md "IMU error model"), grade presets, and drawing.
 
 Measured outputs in body FRD (all terms drawn once per flight unless marked (t))::
 
@@ -235,7 +235,7 @@ def limit(gyro, accel, mag: ImuErrorMagnitudes, *, saturation: bool, quantizatio
 
 
 def truth_dict(spec: ImuSpec, mag: ImuErrorMagnitudes, e: DrawnErrors) -> dict:
-    """JSON-able ``imu_errors_truth`` (INTERFACES.md): drawn values with units in the names."""
+    """JSON-able ``imu_errors_truth`` (docs/simulator.md): drawn values with units in the names."""
     def r(a):
         return np.asarray(a, float).round(15).tolist()
 

@@ -73,7 +73,7 @@ def test_outputs_complete_and_finite(paper_runs):
 
 
 def test_paper_claims_reduced(paper_runs):
-    """PAPER.md: coordinates and velocity at GNSS level within seconds; the instrument errors
+    """The paper: coordinates and velocity at GNSS level within seconds; the instrument errors
     settle (the gyro-bias estimate's sigma has shrunk and it has stopped moving by ~140 s)."""
     log, res = paper_runs
     tr = res.extra_trajectories["forward"]

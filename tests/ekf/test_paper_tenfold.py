@@ -1,4 +1,4 @@
-"""PAPER.md's conclusion, reduced: "coupling with GNSS reduces the systematic INS errors about
+"""The paper's conclusion, reduced: "coupling with GNSS reduces the systematic INS errors about
 tenfold, given >= 150 s of continuous GNSS". scripts/reproduce_paper.py section 3 over six
 flights (seeds 1-6): free inertial over paper_uav's 60 s outage from the filter's state at
 200 s, with the raw instrument errors against the filter's estimates.

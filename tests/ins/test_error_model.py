@@ -15,7 +15,7 @@ from slamnav.ins.mechanization import nav_derivatives
 
 
 def _paper_scalar_F(phi, r, V, n, g0):
-    """The expanded scalar system of PAPER.md written out term by term (state order
+    """The expanded scalar system of the paper (docs/ekf.md) written out term by term (state order
     chi, alpha, beta, dVx, dVy, dVz, dphi, dh, dlambda), with the dlambda slip corrected."""
     Vx, Vy, Vz = V
     nx, ny, nz = n

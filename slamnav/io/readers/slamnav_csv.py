@@ -1,4 +1,4 @@
-"""The slamnav trajectory CSV (INTERFACES.md "Run outputs") as a truth source.
+"""The slamnav trajectory CSV (``trajectory.csv`` of a run folder) as a truth source.
 
 Time system: the ``t`` column is on the log's clock (GPS seconds for real logs); it is made
 relative to the log's ``time_ref_s``. Units and columns: see :mod:`slamnav.io.trajectory_csv`.
