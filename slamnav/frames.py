@@ -261,3 +261,29 @@ def yaw_deg_0_360(yaw_rad):
 def attitude_error_n(R_nb_est, R_nb_true):
     """Small-angle attitude error in the nav frame: ``R_est = Exp(dtheta) R_true``."""
     return so3_log(np.asarray(R_nb_est, float) @ np.swapaxes(np.asarray(R_nb_true, float), -1, -2))
+
+
+def euler_sigma(rpy, cov_theta_n):
+    """1-sigma (rad) of (roll, pitch, yaw) from the (..., 3, 3) covariance of the attitude error
+    ``dtheta_n`` at the attitude ``rpy`` (radians), first order.
+
+    ``dtheta_n = M d(roll, pitch, yaw)`` with the columns of ``M`` = ``Rz Ry x``, ``Rz y``, ``z``;
+    ``M^-1`` is written in closed form (cos(pitch) held at >= 1e-3 near the vertical). The
+    variance is ``diag(M^-1 C M^-T)``: the per-axis terms plus the cross terms of ``C``'s
+    off-diagonal (exactly zero for a diagonal ``C``)."""
+    rpy = np.asarray(rpy, float)
+    C = np.asarray(cov_theta_n, float)
+    lead = rpy.shape[:-1]
+    p, y = rpy.reshape(-1, 3)[:, 1], rpy.reshape(-1, 3)[:, 2]
+    C = C.reshape(-1, 3, 3)
+    cp = np.where(np.abs(np.cos(p)) < 1e-3, 1e-3, np.cos(p))
+    Minv = np.zeros((p.shape[0], 3, 3))
+    cy, sy, sp = np.cos(y), np.sin(y), np.sin(p)
+    Minv[:, 0, 0], Minv[:, 0, 1] = cy / cp, sy / cp
+    Minv[:, 1, 0], Minv[:, 1, 1] = -sy, cy
+    Minv[:, 2, 0], Minv[:, 2, 1], Minv[:, 2, 2] = cy * sp / cp, sy * sp / cp, 1.0
+    var_diag = np.ascontiguousarray(np.diagonal(C, axis1=-2, axis2=-1))
+    var = np.einsum("nij,nj->ni", Minv ** 2, var_diag)
+    upper = np.triu(0.5 * (C + np.swapaxes(C, -1, -2)), 1)
+    var = var + 2.0 * np.einsum("nij,nik,njk->ni", Minv, Minv, upper)
+    return np.sqrt(np.maximum(var, 0.0)).reshape(lead + (3,))

@@ -121,3 +121,24 @@ def test_yaw_boundary_and_wrap():
     assert fr.yaw_deg_0_360(-np.pi / 2) == pytest.approx(270.0)
     assert fr.wrap_pi(3 * np.pi / 2) == pytest.approx(-np.pi / 2)
     assert fr.wrap_pi(np.pi) == pytest.approx(np.pi)
+
+
+def test_euler_sigma_matches_numerical_jacobian():
+    """sigma of (roll, pitch, yaw) = sqrt(diag(J C J^T)), J = d(rpy)/d(dtheta_n) by central
+    differences of R_nb <- Exp(dtheta_n) R_nb (full covariance, correlations included)."""
+    rng = np.random.default_rng(7)
+    n, h = 200, 1e-6
+    rpy = np.c_[rng.uniform(-3.0, 3.0, n), rng.uniform(-1.4, 1.4, n), rng.uniform(-3.0, 3.0, n)]
+    R_nb = fr.euler_to_dcm(rpy)
+    A = rng.normal(size=(n, 3, 3)) * 1e-2
+    C = A @ np.swapaxes(A, -1, -2)
+    J = np.empty((n, 3, 3))
+    for i in range(3):
+        d = np.zeros(3)
+        d[i] = h
+        up, down = fr.dcm_to_euler(fr.so3_exp(d) @ R_nb), fr.dcm_to_euler(fr.so3_exp(-d) @ R_nb)
+        J[:, :, i] = fr.wrap_pi(up - down) / (2 * h)
+    expect = np.sqrt(np.diagonal(J @ C @ np.swapaxes(J, -1, -2), axis1=-2, axis2=-1))
+    np.testing.assert_allclose(fr.euler_sigma(rpy, C), expect, rtol=1e-7)
+    # leading axes are kept
+    assert fr.euler_sigma(rpy[:4].reshape(2, 2, 3), C[:4].reshape(2, 2, 3, 3)).shape == (2, 2, 3)

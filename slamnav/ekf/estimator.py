@@ -20,7 +20,7 @@ from .. import geo
 from ..config import SlamnavConfig
 from ..errors import ConfigError, EstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
-from ..frames import euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
+from ..frames import euler_sigma, euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
 from ..ins.alignment import Alignment, coarse_alignment
 from ..ins.mechanization import increments_from_rates
 from ..ins.standstill import StillThresholds, detect_standstills
@@ -130,19 +130,12 @@ def initial_state(t, gyro, accel, gnss, meta, config: SlamnavConfig,
                             standstills=standstills)
 
 
-def euler_sigma(q_nb, att_var_n):
-    """(roll, pitch, yaw) 1-sigma (rad) from the per-axis variances of dtheta_n (correlations
-    between the axes neglected): ``dtheta_n = M d(roll, pitch, yaw)``."""
-    rpy = quat_to_euler(q_nb)
-    p, y = rpy[:, 1], rpy[:, 2]
-    cp = np.where(np.abs(np.cos(p)) < 1e-3, 1e-3, np.cos(p))
-    # M columns: Rz Ry x, Rz y, z ; M^-1 closed form
-    Minv = np.zeros((q_nb.shape[0], 3, 3))
-    cy, sy, sp = np.cos(y), np.sin(y), np.sin(p)
-    Minv[:, 0, 0], Minv[:, 0, 1] = cy / cp, sy / cp
-    Minv[:, 1, 0], Minv[:, 1, 1] = -sy, cy
-    Minv[:, 2, 0], Minv[:, 2, 1], Minv[:, 2, 2] = cy * sp / cp, sy * sp / cp, 1.0
-    return np.sqrt(np.einsum("nij,nj->ni", Minv ** 2, att_var_n))
+def _euler_sigma_diag(q_nb, att_var_n):
+    """(roll, pitch, yaw) 1-sigma (rad) from the per-axis variances of dtheta_n (the filter's
+    correlations between the attitude axes are neglected here)."""
+    cov = np.zeros(att_var_n.shape + (3,))
+    cov[..., [0, 1, 2], [0, 1, 2]] = att_var_n
+    return euler_sigma(quat_to_euler(q_nb), cov)
 
 
 def _bias_arrays(par_rows, sig_rows, fwd: ForwardResult, layout: StateLayout):
@@ -173,7 +166,7 @@ def _trajectory(t, fwd: ForwardResult, layout: StateLayout, cfg, label: str) -> 
     b = _bias_arrays(par_rows, sig, fwd, layout)
     cov_t, nav_cov = _cov_epochs(t, fwd, cfg, fwd.P_plus)
     return Trajectory(t[k0:], nav[:, 0:3], nav[:, 3:6], nav[:, 6:10], sig[:, 0:3], sig[:, 3:6],
-                      euler_sigma(nav[:, 6:10], sig[:, 6:9] ** 2), b["gyro"], b["accel"],
+                      _euler_sigma_diag(nav[:, 6:10], sig[:, 6:9] ** 2), b["gyro"], b["accel"],
                       b["gyro_sig"], b["accel_sig"], cov_t, nav_cov, label=label)
 
 
@@ -200,7 +193,7 @@ def _smoothed(t, fwd: ForwardResult, layout: StateLayout, cfg, label: str) -> Tr
     sig = np.sqrt(np.maximum(var, 0.0))
     b = _bias_arrays(par_rows, sig, fwd, layout)
     cov_t, nav_cov = _cov_epochs(t, fwd, cfg, P_s)
-    return Trajectory(t[ks], lla, vel, q, sig[:, 0:3], sig[:, 3:6], euler_sigma(q, var[:, 6:9]),
+    return Trajectory(t[ks], lla, vel, q, sig[:, 0:3], sig[:, 3:6], _euler_sigma_diag(q, var[:, 6:9]),
                       b["gyro"], b["accel"], b["gyro_sig"], b["accel_sig"], cov_t, nav_cov,
                       label=label)
 

@@ -63,20 +63,6 @@ def nav_covariance(frame: TangentFrame, R_n0b: np.ndarray, p_n0: np.ndarray,
     return J @ cov_xv @ np.swapaxes(J, -1, -2)
 
 
-def euler_sigma(R_nb: np.ndarray, cov_theta_n: np.ndarray) -> np.ndarray:
-    """1-sigma of (roll, pitch, yaw) from the covariance of dtheta_n (first order)."""
-    h = 1e-6
-    e0 = frames.dcm_to_euler(R_nb)
-    J = np.empty(R_nb.shape[:-2] + (3, 3))
-    for i in range(3):
-        d = np.zeros(3)
-        d[i] = h
-        de = frames.wrap_pi(frames.dcm_to_euler(frames.so3_exp(d) @ R_nb) - e0)
-        J[..., :, i] = de / h
-    c = J @ cov_theta_n @ np.swapaxes(J, -1, -2)
-    return np.sqrt(np.maximum(np.diagonal(c, axis1=-2, axis2=-1), 0.0))
-
-
 def fill_imu_rate(frame: TangentFrame, s: KeyframeStates, seg: ImuSegments, imu: ImuSamples,
                   blend: bool = True):
     """(t, R_n0b, p, v) at every piece start plus the last keyframe (see module doc); without
@@ -150,7 +136,7 @@ def to_trajectory(frame: TangentFrame, s: KeyframeStates, seg: ImuSegments | Non
         ct = s.t[ci]
         R_nb_c = np.swapaxes(frame.R_n0n(frame.to_lla(s.p[ci])), -1, -2) @ s.R[ci]
         sd = np.sqrt(np.maximum(np.diagonal(nav, axis1=-2, axis2=-1), 0.0))
-        att = euler_sigma(R_nb_c, nav[:, 6:9, 6:9])
+        att = frames.euler_sigma(frames.dcm_to_euler(R_nb_c), nav[:, 6:9, 6:9])
         sb = np.sqrt(np.maximum(np.diagonal(s.cov_b, axis1=-2, axis2=-1), 0.0))
         kw.update(pos_sigma_n=fill(t, ct, sd[:, 0:3]), vel_sigma_n=fill(t, ct, sd[:, 3:6]),
                   att_sigma=fill(t, ct, att), accel_bias_sigma=fill(t, ct, sb[:, 0:3]),
