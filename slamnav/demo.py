@@ -47,20 +47,9 @@ class DemoSummary:
     mapping: object = None  #: :class:`slamnav.demo_mapping.MappingSummary` (None if not run)
 
 
-def simulate_scenario(scenario: str, seed: int, out_dir: Path, progress, *,
-                      duration_s: float | None = None):
-    """Simulate a shipped scenario into ``out_dir``; returns (log, path of the native log)."""
-    from . import sim
-    sc = sim.load_scenario(sim.scenario_path(scenario))
-    log = sim.simulate(sc, seed=seed, duration_s=duration_s, progress=progress)
-    paths = sim.write_simulation(log, out_dir)
-    vals = list(paths.values()) if isinstance(paths, dict) else list(paths)
-    flight = next((Path(p) for p in vals if Path(p).suffix == ".h5"), Path(out_dir) / "flight.h5")
-    return log, flight
-
-
 def simulate_demo_log(out_dir: Path, progress, *, quick: bool):
     """Simulate the demo scenario into ``out_dir``; returns (log, path of the native log)."""
+    from .sim import simulate_scenario
     return simulate_scenario(DEMO_SCENARIO, DEMO_SEED, out_dir, progress,
                              duration_s=QUICK_DURATION_S if quick else None)
 

@@ -54,9 +54,9 @@ class MappingSummary:
 def run_mapping_stage(out_dir: Path, cfg, progress=NULL_PROGRESS) -> MappingSummary:
     """Simulate ``demo_mapping`` into ``out_dir/sim``, run the graph with and without landmarks,
     evaluate both against truth. A failing run is recorded in ``status``, not raised."""
-    from .demo import simulate_scenario
     from .eval.compare import evaluate_run_dirs
     from .pipeline import run_log_to_dir
+    from .sim import simulate_scenario
     out_dir = Path(out_dir)
     walls: dict[str, float] = {}
     t0 = time.perf_counter()

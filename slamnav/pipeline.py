@@ -33,10 +33,10 @@ import numpy as np
 from . import __version__
 from .config import SlamnavConfig
 from .configtools import to_dict
-from .errors import LogFormatError, OutputError, SlamnavError
+from .errors import OutputError, SlamnavError
 from .estimator import RunResult, get_estimator
 from .io.atomic import write_text_atomic
-from .io.native import is_native_log, read_flightlog
+from .io.logs import load_log
 from .io.run_dir import (RUN_JSON, RunFolder, commit_run_folder, discard_run_folder,
                          extra_trajectory_file, open_run_folder, output_errors)
 from .io.trajectory_csv import write_trajectory_csv
@@ -56,24 +56,6 @@ class RunSummary:
     wall_s: float
     files: tuple[Path, ...]
     warnings: tuple[str, ...] = ()  #: run.json ``warnings``
-
-
-def load_log(path: str | Path) -> FlightLog:
-    """A native log (``.h5`` written by simulate/import) or a dataset manifest (``.toml``)."""
-    p = Path(path)
-    if not p.exists():
-        raise LogFormatError("file not found", path=p)
-    if p.is_dir():
-        cand = p / "flight.h5"
-        if cand.exists():
-            return read_flightlog(cand)
-        raise LogFormatError("is a folder without flight.h5 (give a log file or a manifest)", path=p)
-    if is_native_log(p):
-        return read_flightlog(p)
-    if p.suffix.lower() == ".toml":
-        from .io.manifest import load_manifest
-        return load_manifest(p)
-    raise LogFormatError("neither a slamnav native log (.h5) nor a dataset manifest (.toml)", path=p)
 
 
 def resolve_log_path(path: str | Path) -> Path:

@@ -16,6 +16,23 @@ INIT_MODES = ("auto", "config")
 RATE_INTEGRATION = ("trapezoid", "rectangular")
 
 
+#: consider-state kinds (``ekf.consider_states``) -> type code of the compiled kernels:
+#: 0 gyro axis a per body rate w_j (rad / rad), 1 gyro axis a per load df_j / g0 (rad/s),
+#: 2 accelerometer axis a per load df_j (unitless)
+CONSIDER_KINDS = {"gyro_misalign": 0, "gyro_gdep": 1, "accel_misalign": 2}
+
+
+def parse_consider_states(spec: str) -> tuple[str, ...]:
+    """``"gyro_misalign+accel_misalign"`` -> names; ``""`` -> none (ConfigError if unknown)."""
+    names = tuple(s.strip() for s in spec.split("+") if s.strip())
+    for nm in names:
+        if nm not in CONSIDER_KINDS:
+            raise ConfigError(f"unknown consider-state kind {nm!r} (known: "
+                              f"{', '.join(CONSIDER_KINDS)})", key="ekf.consider_states")
+    return names
+
+
+
 @dataclass(frozen=True)
 class EkfConfig:
     #: state layout: a preset ("paper25" default = layout B of docs/ekf.md, 25 states; "paper25a" =
@@ -175,7 +192,6 @@ class EkfConfig:
                   "gyro_bias_instability_dph", "accel_bias_instability_mg"):
             if not math.isfinite(getattr(self, k)):
                 bad(k, "must be finite")
-        from .consider import parse_consider_states
         parse_consider_states(self.consider_states)
         if self.rate_integration not in RATE_INTEGRATION:
             bad("rate_integration", f"must be one of {RATE_INTEGRATION}")

@@ -41,10 +41,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from ..units import DPH_TO_RPS, PPM_TO_RATIO
-from .config import EkfConfig
+from .config import CONSIDER_KINDS, EkfConfig, parse_consider_states
 
 
 #: accelerometer misalignments held by the accel_misalign block (paper's delta_yx, delta_yz,
@@ -71,22 +70,6 @@ class ConsiderNoise:
 def _sigma(value: float, default: float, scale: float) -> float:
     """Negative: the default; otherwise value * scale (0 switches the term off)."""
     return default if value < 0 else value * scale
-
-
-#: consider-state kinds (``ekf.consider_states``) -> type code of the compiled kernels:
-#: 0 gyro axis a per body rate w_j (rad / rad), 1 gyro axis a per load df_j / g0 (rad/s),
-#: 2 accelerometer axis a per load df_j (unitless)
-CONSIDER_KINDS = {"gyro_misalign": 0, "gyro_gdep": 1, "accel_misalign": 2}
-
-
-def parse_consider_states(spec: str) -> tuple[str, ...]:
-    """``"gyro_misalign+accel_misalign"`` -> names; ``""`` -> none (ConfigError if unknown)."""
-    names = tuple(s.strip() for s in spec.split("+") if s.strip())
-    for nm in names:
-        if nm not in CONSIDER_KINDS:
-            raise ConfigError(f"unknown consider-state kind {nm!r} (known: "
-                              f"{', '.join(CONSIDER_KINDS)})", key="ekf.consider_states")
-    return names
 
 
 def gyro_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:

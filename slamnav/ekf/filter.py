@@ -20,7 +20,6 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from .. import geo
 from ..chi2 import chi2_ppf
 from ..frames import dcm_to_quat, quat_mul, quat_to_dcm, rotvec_to_quat
 from ..ins.alignment import Alignment
@@ -54,16 +53,6 @@ class ForwardResult:
     events: list = field(default_factory=list)
     #: (E,) epochs where part of the state was re-initialised (the RTS pass does not cross them)
     restart: np.ndarray | None = None
-
-
-def apply_correction(nav: np.ndarray, par: np.ndarray, dx: np.ndarray, par_index: np.ndarray):
-    """Closed-loop feedback: remove the estimated errors from the navigation state ``nav`` (10)
-    and add the estimated instrument errors to ``par`` (18), in place."""
-    nav[0:3] = geo.ned_offset_to_lla(nav[0:3], -dx[0:3])
-    nav[3:6] -= dx[3:6]
-    q = quat_mul(rotvec_to_quat(-dx[6:9]), nav[6:10])
-    nav[6:10] = q / np.linalg.norm(q) * (1.0 if q[0] >= 0 else -1.0)
-    par[par_index] += dx[9:]
 
 
 class _EpsGuard:
@@ -372,7 +361,7 @@ def _course_usable(vel_n, vel_sigma_n, cfg: EkfConfig) -> bool:
 def _heading_reset(nav, P, vel_n, sigma):
     """Rotate the attitude about the NED down axis so that the heading equals the GNSS course;
     the yaw error's covariance restarts at ``sigma`` and decorrelates from the rest. Returns the
-    jump as a correction ``dx`` (n,) in the convention of :func:`apply_correction`
+    jump as a correction ``dx`` (n,) in the convention of :func:`~slamnav.ekf.feedback.apply_correction`
     (``X_after = X_before - dx``), which the RTS pass needs to relate the errors across it."""
     R = quat_to_dcm(nav[6:10])
     yaw = math.atan2(R[1, 0], R[0, 0])

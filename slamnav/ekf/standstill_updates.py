@@ -17,6 +17,7 @@ from ..ins._kernels import correct_increment, quat_to_dcm_s
 from ..ins.standstill import Standstill
 from ..units import DPH_TO_RPS
 from . import _update
+from .feedback import apply_correction
 from .config import EkfConfig
 from .states import StateLayout
 from .zupt import zaru_zhr, zupt_zhr
@@ -28,7 +29,6 @@ def gated_update(z, H, Rd, nav, par, P, dx_ep, counters, name: str, thr: float,
     """One pseudo-measurement ``(z, H, Rdiag)``: chi-square gate (``thr < 0``: off), Schmidt
     Joseph update, closed-loop feedback, all in place; counts ``{name}_used`` /
     ``{name}_rejected`` and adds the correction to ``dx_ep``. Returns the NIS."""
-    from .filter import apply_correction
     n_est = layout.n
     S = H @ P @ H.T + np.diag(Rd)
     nis = float(z @ np.linalg.solve(S, z))

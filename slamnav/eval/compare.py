@@ -76,7 +76,7 @@ def _read_json(path: Path) -> dict:
 
 def _load_log(path: Path) -> FlightLog:
     if path.suffix.lower() == ".toml":
-        from ..pipeline import load_log
+        from ..io.logs import load_log
         return load_log(path)
     from ..io.native import read_flightlog
     if not path.exists():

@@ -37,7 +37,7 @@ def _flight(scenario_text: str, scenario_source: str, seed: int, duration_s, run
             phases: dict[str, float]):
     """The simulated log of this seed: read back if a previous attempt wrote it, else made.
     Adds the seconds of ``simulate`` and ``write_sim`` (or ``read_sim``) to ``phases``."""
-    from ..pipeline import load_log
+    from ..io.logs import load_log
     from ..sim import simulate, write_simulation
     from ..sim.scenario import loads_scenario
     flight = run_dir / FLIGHT_FILE

@@ -7,10 +7,11 @@ Public API::
     load_scenario(path) -> Scenario              # validated; ConfigError names the key
     simulate(scenario, *, seed=0, duration_s=None, progress=NULL_PROGRESS) -> FlightLog
     write_simulation(log, out_dir) -> dict[str, Path]
+    simulate_scenario(name, seed, out_dir, progress) -> (FlightLog, Path of flight.h5)
 """
 
 from .scenario import Scenario, load_scenario, loads_scenario, scenario_path
-from .simulate import simulate, write_simulation
+from .simulate import simulate, simulate_scenario, write_simulation
 
 __all__ = ["Scenario", "load_scenario", "loads_scenario", "scenario_path", "simulate",
-           "write_simulation"]
+           "simulate_scenario", "write_simulation"]

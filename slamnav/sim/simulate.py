@@ -28,7 +28,7 @@ from .dynamics import fly, start_lla
 from .gnss import simulate_gnss
 from .imu_synth import ideal_imu
 from .landmarks import make_field, observe
-from .scenario import Scenario
+from .scenario import Scenario, load_scenario, scenario_path
 from .truth import TruthModel
 from .validate import validate_scenario
 
@@ -150,3 +150,14 @@ def write_simulation(log_: FlightLog, out_dir) -> dict[str, Path]:
         write_text_atomic(p, json.dumps(dict(log_.imu_errors_truth), indent=2) + "\n")
         paths["imu_errors_truth"] = p
     return paths
+
+
+def simulate_scenario(scenario: str, seed: int, out_dir: Path, progress, *,
+                      duration_s: float | None = None):
+    """Simulate a shipped scenario into ``out_dir``; returns (log, path of the native log)."""
+    sc = load_scenario(scenario_path(scenario))
+    log = simulate(sc, seed=seed, duration_s=duration_s, progress=progress)
+    paths = write_simulation(log, out_dir)
+    vals = list(paths.values()) if isinstance(paths, dict) else list(paths)
+    flight = next((Path(p) for p in vals if Path(p).suffix == ".h5"), Path(out_dir) / "flight.h5")
+    return log, flight

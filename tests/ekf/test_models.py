@@ -11,7 +11,7 @@ from scipy.linalg import expm
 from slamnav import frames, geo
 from slamnav.ekf import _propagate
 from slamnav.ekf.config import EkfConfig
-from slamnav.ekf.filter import apply_correction
+from slamnav.ekf.feedback import apply_correction
 from slamnav.ekf.measurements import gnss_position, gnss_velocity, joseph_update
 from slamnav.ekf.rts import rts_backward
 from slamnav.ekf.states import build_layout

@@ -43,7 +43,7 @@ def _broken_inputs(root: Path, good: Path, out: Path) -> list[Path]:
     and a good log whose output folder is blocked by a file (an OutputError, checked before the
     log is loaded: deterministic, not retried)."""
     from slamnav.io.native import write_flightlog
-    from slamnav.pipeline import load_log
+    from slamnav.io.logs import load_log
     garbage = root / "garbage.h5"
     garbage.write_bytes(b"this is not an HDF5 file\n" * 10)
     truncated = root / "truncated.h5"
