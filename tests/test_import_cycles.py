@@ -22,11 +22,7 @@ ROOT = Path(slamnav.__file__).parent
 #: cycles that need the restructuring of issue 18 (a ``slamnav/config/`` package below the
 #: estimators; the evaluation and the recording below the pipeline). Remove an entry when its
 #: cycle is gone: the test also fails on a known cycle that no longer exists.
-KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset({
-    # issue 18: the scenario loader validates through plan/imu_errors, which use the dataclasses
-    frozenset({"slamnav.sim.imu_errors", "slamnav.sim.plan", "slamnav.sim.scenario",
-               "slamnav.sim.validate"}),
-})
+KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset()
 KNOWN_UNIT_CYCLES: frozenset[frozenset[str]] = frozenset({
     # issue 18: config sits above the estimators (config -> ekf/graph config -> estimators)
     frozenset({"slamnav.config", "slamnav.ekf", "slamnav.estimator", "slamnav.graph"}),

@@ -39,7 +39,7 @@ def _flight(scenario_text: str, scenario_source: str, seed: int, duration_s, run
     Adds the seconds of ``simulate`` and ``write_sim`` (or ``read_sim``) to ``phases``."""
     from ..io.logs import load_log
     from ..sim import simulate, write_simulation
-    from ..sim.scenario import loads_scenario
+    from ..sim.scenario_io import loads_scenario
     flight = run_dir / FLIGHT_FILE
     t0 = time.perf_counter()
     if flight.is_file():

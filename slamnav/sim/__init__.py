@@ -10,7 +10,8 @@ Public API::
     simulate_scenario(name, seed, out_dir, progress) -> (FlightLog, Path of flight.h5)
 """
 
-from .scenario import Scenario, load_scenario, loads_scenario, scenario_path
+from .scenario import Scenario
+from .scenario_io import load_scenario, loads_scenario, scenario_path
 from .simulate import simulate, simulate_scenario, write_simulation
 
 __all__ = ["Scenario", "load_scenario", "loads_scenario", "scenario_path", "simulate",

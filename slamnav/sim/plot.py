@@ -15,7 +15,8 @@ from ..types import FlightLog
 from .dynamics import start_lla as _start
 from .gnss import outage_windows
 from .landmarks import terrain_height
-from .scenario import Scenario, load_scenario, scenario_path
+from .scenario import Scenario
+from .scenario_io import load_scenario, scenario_path
 from .simulate import simulate
 
 

@@ -1,24 +1,21 @@
-"""Scenario files (TOML) of the flight simulator: frozen dataclasses and their loader.
+"""Scenario files (TOML) of the flight simulator: the frozen dataclasses (the loader is
+:mod:`slamnav.sim.scenario_io`).
 
 A scenario describes a flight plan (``[start]``, ``[airframe]``, ``[[segment]]`` ...), the IMU
 (``[imu]``, ``[imu.errors]``), the GNSS receiver (``[gnss]``) and the landmark field and sensors
 (``[landmarks]``, ``[[landmarks.sensor]]``). The full reference is ``docs/simulator.md``.
 
-:func:`load_scenario` rejects unknown keys (via :func:`slamnav.configtools.from_dict`) and
+:func:`~slamnav.sim.scenario_io.load_scenario` rejects unknown keys (via :func:`slamnav.configtools.from_dict`) and
 impossible values (negative rates, outages outside the flight, turns beyond the load limit, ...)
 with a :class:`~slamnav.errors.ConfigError` naming the dotted key, e.g. ``segment[2].rate_dps``.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
-from ..configtools import from_dict, loads_toml, read_text
-from ..errors import ConfigError
-from ..resources import datasets_dir, scenario_names, shipped_path
+from ..resources import datasets_dir
 
 #: the folder of the shipped scenarios (kept for callers of the old name; :mod:`slamnav.resources`)
 DATASETS_DIR = datasets_dir()
@@ -205,35 +202,3 @@ class Scenario:
     #: the TOML text this came from (set by the loader, not a file key)
     toml_text: str = ""
     source: str = ""
-
-
-def scenario_path(name_or_path: str) -> Path:
-    """``"paper_uav"`` -> the shipped ``paper_uav.toml`` (:mod:`slamnav.resources`); an existing
-    path passes through."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
-        if not p.exists():
-            raise ConfigError("scenario file not found", source=p)
-        return p
-    cand = shipped_path(f"{name_or_path}.toml")
-    if cand.exists():
-        return cand
-    known = ", ".join(scenario_names())
-    raise ConfigError(f"unknown scenario {name_or_path!r} (shipped: {known})", key="scenario")
-
-
-def load_scenario(path) -> Scenario:
-    """Read and validate a scenario file (see module docstring)."""
-    return loads_scenario(read_text(path), source=str(Path(path)))
-
-
-def loads_scenario(text: str, *, source: str = "<string>") -> Scenario:
-    data = loads_toml(text, source=source)
-    for k in ("toml_text", "source"):
-        if k in data:
-            raise ConfigError(f"unknown key {k!r}", source=source, key=k)
-    sc = from_dict(Scenario, data, source=source)
-    sc = dataclasses.replace(sc, toml_text=text, source=source)
-    from .validate import validate_scenario
-    validate_scenario(sc)
-    return sc

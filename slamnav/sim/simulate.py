@@ -28,7 +28,8 @@ from .dynamics import fly, start_lla
 from .gnss import simulate_gnss
 from .imu_synth import ideal_imu
 from .landmarks import make_field, observe
-from .scenario import Scenario, load_scenario, scenario_path
+from .scenario import Scenario
+from .scenario_io import load_scenario, scenario_path
 from .truth import TruthModel
 from .validate import validate_scenario
 

@@ -12,7 +12,8 @@ import dataclasses
 from pathlib import Path
 
 from ..io.text_log import write_text_log
-from .scenario import LandmarksSpec, Scenario, load_scenario, scenario_path
+from .scenario import LandmarksSpec, Scenario
+from .scenario_io import load_scenario, scenario_path
 from .simulate import simulate
 
 #: GPS seconds of the first sample (2025-08-27 00:00:00 GPST)
