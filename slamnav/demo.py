@@ -6,8 +6,8 @@ through the pipeline into ``OUT/runs/<name>/`` (each with its own ``run.rrd``, d
 ``demo_mapping`` survey and smooth it with and without landmarks (``OUT/mapping/``,
 :mod:`slamnav.demo_mapping`: ``paper_uav`` has no landmarks); evaluate the finished runs (``OUT/eval/``: table and plots); write
 ``OUT/report.md`` (table, plots, the status of every estimator) and ``OUT/demo.rrd`` (one rerun
-recording with the truth and every run). An estimator that is not built in this version is
-listed as "not built yet" — never with numbers; one that fails is listed with its error.
+recording with the truth and every run). An estimator that fails is listed with its error —
+never with numbers — and the demo goes on.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import NotBuiltError, SlamnavError
+from .errors import SlamnavError
 from .progress import NULL_PROGRESS
 
 log_ = logging.getLogger(__name__)
@@ -29,7 +29,6 @@ DEMO_SEED = 0
 QUICK_DURATION_S = 60.0
 
 STATUS_OK = "ok"
-STATUS_NOT_BUILT = "not built yet"
 
 
 @dataclass(frozen=True)
@@ -41,7 +40,7 @@ class DemoSummary:
     table_text: str
     plots: tuple[Path, ...] = ()
     run_dirs: dict = field(default_factory=dict)  #: estimator -> run folder (finished runs)
-    status: dict = field(default_factory=dict)  #: estimator -> "ok" | "not built yet" | "failed: ..."
+    status: dict = field(default_factory=dict)  #: estimator -> "ok" | "failed: ..."
     metrics: dict = field(default_factory=dict)  #: estimator -> metrics dict (as in metrics.json)
     wall_s: dict = field(default_factory=dict)  #: step -> seconds
     mapping: object = None  #: :class:`slamnav.demo_mapping.MappingSummary` (None if not run)
@@ -80,9 +79,6 @@ def run_demo(out_dir: Path, progress=NULL_PROGRESS, *, quick: bool = False,
             try:
                 s = run_log_to_dir(log, name, d, cfg, log_path=log_path, progress=progress,
                                    rerun_path=d / "run.rrd")
-            except NotBuiltError:
-                status[name] = STATUS_NOT_BUILT
-                log_.info("%s: not built yet", name)
             except SlamnavError as e:
                 status[name] = f"failed: {e}"
                 log_.warning("%s failed: %s", name, e)

@@ -73,10 +73,6 @@ class UnknownEstimatorError(SlamnavError):
     """The estimator name is not one of the registered estimators."""
 
 
-class NotBuiltError(SlamnavError):
-    """A feature that is part of the contract but not implemented in this build."""
-
-
 class OutputError(SlamnavError):
     """An output path cannot be written (an existing file where a folder is wanted, no
     permission, disk full, ...). Names the path and the operating system's reason."""

@@ -1,5 +1,5 @@
 """`slamnav demo`: simulate, run the estimators, evaluate, report, record. The report's numbers
-must be exactly metrics.json's; a missing estimator is reported as not built, without numbers."""
+must be exactly metrics.json's; a failing estimator is reported with its error, without numbers."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from slamnav import pipeline
-from slamnav.demo import DEMO_ESTIMATORS, STATUS_NOT_BUILT, STATUS_OK, run_demo
-from slamnav.errors import EstimatorError, NotBuiltError
+from slamnav.demo import DEMO_ESTIMATORS, STATUS_OK, run_demo
+from slamnav.errors import EstimatorError
 from slamnav.eval.table import TABLE_ROWS, fmt
 
 
@@ -81,7 +81,7 @@ def _rerun_verify(path: Path) -> str:
     return p.stdout + p.stderr
 
 
-def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
+def test_quick_demo_with_a_failing_estimator(tmp_path, monkeypatch):
     real = pipeline.get_estimator
 
     class Broken:
@@ -91,21 +91,18 @@ def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
             raise EstimatorError("unobservable yaw (test)")
 
     def fake(name):
-        if name == "isam2":
-            raise NotBuiltError("estimator 'isam2' is not built yet in this version")
         if name == "ekf-rts":
             return Broken()
         return real(name)
 
     monkeypatch.setattr(pipeline, "get_estimator", fake)
-    s = run_demo(tmp_path / "demo", quick=True, estimators=("ekf", "ekf-rts", "batch", "isam2"))
+    s = run_demo(tmp_path / "demo", quick=True, estimators=("ekf", "ekf-rts", "batch"))
     assert s.status == {"ekf": STATUS_OK, "ekf-rts": "failed: unobservable yaw (test)",
-                        "batch": STATUS_OK, "isam2": STATUS_NOT_BUILT}
+                        "batch": STATUS_OK}
     md = s.report_path.read_text()
-    assert "| isam2 | not built yet |" in md
     assert "| ekf-rts | failed: unobservable yaw (test) |" in md
     _check_report_equals_metrics_json(s)
-    assert "isam2" not in s.run_dirs
+    assert "ekf-rts" not in s.run_dirs
     # the plots the report links exist
     for link in re.findall(r"\]\(([^)]+\.png)\)", md):
         p = s.report_path.parent / link
@@ -116,7 +113,7 @@ def test_quick_demo_with_an_estimator_not_built(tmp_path, monkeypatch):
     for ent in ("/world/truth/path", "/world/ekf/path", "/world/batch/path",
                 "/plots/errors/pos/north/ekf", "/map/batch"):
         assert f"\n{ent} rows=" in "\n" + summary, ent
-    assert "/world/isam2" not in summary
+    assert "/world/ekf-rts" not in summary
     _check_mapping_stage(s)
     # every run folder of the demo has its own run.rrd with that run in it
     for name in ("ekf", "batch"):

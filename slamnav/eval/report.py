@@ -1,4 +1,4 @@
-"""The demo's Markdown report: what was flown, which estimators ran (or are not built yet), the
+"""The demo's Markdown report: what was flown, which estimators ran (or failed), the
 comparison table (numbers formatted by :func:`slamnav.eval.table.fmt` from the same metrics
 that ``metrics.json`` holds), the plots, and how to open the recording."""
 
