@@ -41,11 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
-from .config import EkfConfig
+from ..units import DPH_TO_RPS, PPM_TO_RATIO
+from .config import CONSIDER_KINDS, EkfConfig, parse_consider_states
 
-DPH = math.pi / 180.0 / 3600.0
 
 #: accelerometer misalignments held by the accel_misalign block (paper's delta_yx, delta_yz,
 #: delta_zx): in FRD they are the entries (row, column) of M_a
@@ -73,22 +72,6 @@ def _sigma(value: float, default: float, scale: float) -> float:
     return default if value < 0 else value * scale
 
 
-#: consider-state kinds (``ekf.consider_states``) -> type code of the compiled kernels:
-#: 0 gyro axis a per body rate w_j (rad / rad), 1 gyro axis a per load df_j / g0 (rad/s),
-#: 2 accelerometer axis a per load df_j (unitless)
-CONSIDER_KINDS = {"gyro_misalign": 0, "gyro_gdep": 1, "accel_misalign": 2}
-
-
-def parse_consider_states(spec: str) -> tuple[str, ...]:
-    """``"gyro_misalign+accel_misalign"`` -> names; ``""`` -> none (ConfigError if unknown)."""
-    names = tuple(s.strip() for s in spec.split("+") if s.strip())
-    for nm in names:
-        if nm not in CONSIDER_KINDS:
-            raise ConfigError(f"unknown consider-state kind {nm!r} (known: "
-                              f"{', '.join(CONSIDER_KINDS)})", key="ekf.consider_states")
-    return names
-
-
 def gyro_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     """1-sigma (rad) of the gyro non-orthogonality terms: ``ekf.gyro_misalign_sigma_mrad`` when
     >= 0, else the noise spec's ``gyro_misalign_sigma`` when known, else 3 x the gyro
@@ -114,7 +97,7 @@ def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
 def gyro_gdep_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     """1-sigma of the g-dependent gyro drift, rad/s per g: ``ekf.gyro_gdep_sigma_dph_per_g``
     when set, else the gyro bias's total sigma (turn-on and in-run) per g."""
-    return (cfg.gyro_gdep_sigma_dph_per_g * DPH if cfg.gyro_gdep_sigma_dph_per_g
+    return (cfg.gyro_gdep_sigma_dph_per_g * DPH_TO_RPS if cfg.gyro_gdep_sigma_dph_per_g
             else noise.gyro_bias_total_sigma)
 
 
@@ -125,8 +108,8 @@ DEFAULT_ACCEL_MISALIGN_RAD = 1.0e-3
 def scale_sigmas(cfg: EkfConfig, noise: ImuNoiseSpec) -> tuple[float, float]:
     """1-sigma (unitless) of the gyro and accelerometer scale factors: the noise spec's, or
     ``ekf.default_scale_sigma_ppm`` where it gives 0."""
-    return (noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6,
-            noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * 1e-6)
+    return (noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * PPM_TO_RATIO,
+            noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * PPM_TO_RATIO)
 
 
 def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
@@ -170,7 +153,7 @@ def build_consider(cfg: EkfConfig, noise: ImuNoiseSpec, par_index) -> ConsiderNo
     kinds = set(parse_consider_states(cfg.consider_states))
     tau = float(cfg.consider_window_s)
     sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
-    s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH)
+    s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH_TO_RPS)
     s_am = accel_misalign_sigma(cfg, noise)
     c_w = np.full((3, 3), s_mis ** 2)
     if "gyro_misalign" in kinds:  # the diagonal (scale factors) stays consider-noise

@@ -22,12 +22,14 @@ from ..io.native import write_flightlog
 from ..io.trajectory_csv import write_trajectory_csv
 from ..progress import NULL_PROGRESS
 from ..types import FlightLog, FlightMeta, ImuSamples, Trajectory
+from ..units import DPH_TO_RPS, MG_TO_MPS2
 from . import imu_errors
 from .dynamics import fly, start_lla
 from .gnss import simulate_gnss
 from .imu_synth import ideal_imu
 from .landmarks import make_field, observe
 from .scenario import Scenario
+from .scenario_io import load_scenario, scenario_path
 from .truth import TruthModel
 from .validate import validate_scenario
 
@@ -62,9 +64,9 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
         task.advance(1)
     mag = imu_errors.magnitudes(imu)
     drawn = imu_errors.draw(mag, rng_imu)
-    inrun_g = imu_errors.bias_process(n, dt, mag.gyro_bias_instability_dph * imu_errors.DPH,
+    inrun_g = imu_errors.bias_process(n, dt, mag.gyro_bias_instability_dph * DPH_TO_RPS,
                                       mag.bias_corr_time_s, imu.bias_model, rng_imu)
-    inrun_a = imu_errors.bias_process(n, dt, mag.accel_bias_instability_mg * imu_errors.MG,
+    inrun_a = imu_errors.bias_process(n, dt, mag.accel_bias_instability_mg * MG_TO_MPS2,
                                       mag.bias_corr_time_s, imu.bias_model, rng_imu)
     noise_g = imu_errors.white_noise(n, dt, mag.gyro_arw_deg_per_sqrt_h * math.pi / 180 / 60,
                                      rng_imu)
@@ -149,3 +151,14 @@ def write_simulation(log_: FlightLog, out_dir) -> dict[str, Path]:
         write_text_atomic(p, json.dumps(dict(log_.imu_errors_truth), indent=2) + "\n")
         paths["imu_errors_truth"] = p
     return paths
+
+
+def simulate_scenario(scenario: str, seed: int, out_dir: Path, progress, *,
+                      duration_s: float | None = None):
+    """Simulate a shipped scenario into ``out_dir``; returns (log, path of the native log)."""
+    sc = load_scenario(scenario_path(scenario))
+    log = simulate(sc, seed=seed, duration_s=duration_s, progress=progress)
+    paths = write_simulation(log, out_dir)
+    vals = list(paths.values()) if isinstance(paths, dict) else list(paths)
+    flight = next((Path(p) for p in vals if Path(p).suffix == ".h5"), Path(out_dir) / "flight.h5")
+    return log, flight
