@@ -8,7 +8,10 @@ receiver's clock jumped. It is trusted only where ``|v| tau`` stands out of the 
 sigmas (``SIGMAS`` of the along-track noise, plus ``|dv| dt / 4`` for the path the mean
 velocity misses in a manoeuvre) and the speed is at least ``MIN_SPEED_MPS``; a position
 spike (multipath) is told apart by its cross-track part and by a neighbouring interval undoing
-it. A
+it. The time that really passed, ``dt - tau``, must be a possible interval: not negative (the
+displacement against the velocity) and not beyond ``MAX_INTERVAL_S`` (where the mean velocity no
+longer gives the path) -- the first and last step of a burst of offset fixes (a 25 m along-track
+offset at 0.7 m/s reads as a 37 s "jump") fail it, a clock jump of the tags does not. A
 constant latency leaves every ``tau_j`` at 0 (position and velocity are both late): that needs
 the inertial prediction (``graph.estimate_gnss_latency``)."""
 
@@ -53,7 +56,9 @@ def time_tag_jumps(g: GnssFixes | None) -> TimeTagJumps:
         dt_m = np.clip(dt - tau, 0.0, dt)
         sig_m = np.linalg.norm(g.vel_n[1:] - g.vel_n[:-1], axis=1) * dt_m / 4.0
         sig_tau = np.sqrt(sig_p ** 2 + (sig_v * dt_m) ** 2 + sig_m ** 2) / speed
+        dt_true = dt - tau  # the time the motion says passed
         ok = (speed >= MIN_SPEED_MPS) & (dt <= MAX_INTERVAL_S) & np.isfinite(tau)
+        ok &= (dt_true > -SIGMAS * sig_tau) & (dt_true <= MAX_INTERVAL_S)
         jump = ok & (np.abs(tau) >= MIN_JUMP_S) & (np.abs(tau) > SIGMAS * sig_tau)
         # a position spike is not a clock jump: it also moves the fix across the track, and
         # the neighbouring interval undoes it (tau_j + tau_j+-1 ~ 0); a jump leaves them clean

@@ -55,3 +55,16 @@ def test_position_spikes_are_not_clock_jumps():
     # and a real jump among the spikes is still found
     j = time_tag_jumps(shift_gnss_time(spiky, g.t[idx[3]] + 1.3, 0.5))
     assert j.t.size == 1 and j.jump_s[0] == pytest.approx(0.5, abs=0.05)
+
+
+@pytest.mark.parametrize("along_m", [25.0, -25.0, 5.0])
+def test_a_burst_of_offset_fixes_is_not_a_clock_jump(along_m):
+    """Five consecutive fixes moved together along the track (multipath, a 1.25 s burst):
+    their first and last steps read as jumps of +-17 s, an interval the motion cannot have."""
+    from slamnav.sim.nav_faults import spike_gnss
+    g = _circle(np.random.default_rng(5))
+    u = g.vel_n[200] / np.linalg.norm(g.vel_n[200])
+    burst = spike_gnss(g, np.arange(200, 205), along_m * u)
+    assert time_tag_jumps(burst).t.size == 0
+    j = time_tag_jumps(shift_gnss_time(burst, 70.0, 0.5))  # a real jump elsewhere is still found
+    assert j.t.size == 1 and j.jump_s[0] == pytest.approx(0.5, abs=0.05)
