@@ -17,7 +17,7 @@ from slamnav.resources import datasets_dir, scenario_names, walk_manifest
 REPO = Path(__file__).resolve().parents[1]
 SETUPTOOLS = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
 
-#: a path into a folder beside the clone (``../shared``, ``/work/...``, ``"shared" / "data"``)
+#: a path into a folder beside the clone (the sibling data folder, a machine path, a quoted folder name)
 OUTSIDE = re.compile(r"\.\./shared|/work/|['\"]shared['\"]|SHARED_DATA")
 
 
