@@ -329,6 +329,85 @@ class GnssFixes:
                          self.vel_sigma_n[mask], self.quality[mask])
 
 
+# ----------------------------------------------------------------- aircraft sensors
+
+
+def _scalar_stream(obj, stream: str, value: str, sigma: str) -> None:
+    """Validate a (t, value, sigma) stream in place: strictly increasing finite ``t``, finite
+    values, ``sigma > 0``."""
+    t = _ro(obj.t, stream=stream, name="t", allow_nan=True)
+    _check_time(t, stream)
+    object.__setattr__(obj, "t", t)
+    object.__setattr__(obj, value, _ro(np.ravel(getattr(obj, value)), float, None, stream=stream,
+                                       name=value, n=t.size))
+    _positive_sigma(obj, stream, sigma, t, None)
+
+
+def _positive_sigma(obj, stream: str, sigma: str, t: np.ndarray, tail) -> None:
+    raw = getattr(obj, sigma)
+    sig = _ro(np.ravel(raw) if tail is None else raw, float, tail, stream=stream, name=sigma,
+              n=t.size)
+    bad = (sig <= 0) if tail is None else (sig <= 0).any(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise DataValidationError(f"{sigma} must be > 0", stream=stream, index=i, t=float(t[i]))
+    object.__setattr__(obj, sigma, sig)
+
+
+@dataclass(frozen=True, eq=False)
+class BaroSamples:
+    """Barometric altitude: ``height_m`` positive up, on the sensor's own datum (pressure
+    altitude; its offset from the ellipsoid height is a bias for the estimator to find), with a
+    per-sample 1-sigma ``sigma_m``."""
+
+    t: np.ndarray  #: (N,)
+    height_m: np.ndarray  #: (N,) m, positive up
+    sigma_m: np.ndarray  #: (N,) m, 1-sigma white noise
+
+    def __post_init__(self):
+        _scalar_stream(self, "baro", "height_m", "sigma_m")
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+@dataclass(frozen=True, eq=False)
+class MagSamples:
+    """3-axis magnetometer in the body FRD frame, in gauss (1 G = 100 uT = 1e5 nT), with a
+    per-axis 1-sigma. Readers rotate sensor axes into FRD, as for the IMU."""
+
+    t: np.ndarray  #: (N,)
+    field_b: np.ndarray  #: (N, 3) gauss, body FRD
+    sigma: np.ndarray  #: (N, 3) gauss, 1-sigma per axis
+
+    def __post_init__(self):
+        t = _ro(self.t, stream="mag", name="t", allow_nan=True)
+        _check_time(t, "mag")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "field_b", _ro(self.field_b, float, (3,), stream="mag",
+                                                name="field_b", n=t.size))
+        _positive_sigma(self, "mag", "sigma", t, (3,))
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+@dataclass(frozen=True, eq=False)
+class AirspeedSamples:
+    """Pitot airspeed: true airspeed ``tas_mps`` along the body x axis (the air-relative
+    velocity's norm for a sensor aligned with x), with a per-sample 1-sigma."""
+
+    t: np.ndarray  #: (N,)
+    tas_mps: np.ndarray  #: (N,) m/s, true airspeed
+    sigma_mps: np.ndarray  #: (N,) m/s, 1-sigma
+
+    def __post_init__(self):
+        _scalar_stream(self, "airspeed", "tas_mps", "sigma_mps")
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
 #: landmark measurement kinds
 LM_RANGE_BEARING = "range_bearing"  #: values (range_m, azimuth_rad, elevation_rad) in the sensor frame
 LM_PIXEL = "pixel"  #: values (u_px, v_px) of a pinhole camera
@@ -569,10 +648,11 @@ class FlightMeta:
 
 @dataclass(frozen=True, eq=False)
 class FlightLog:
-    """One flight on one clock: IMU, GNSS, landmark observations, and (simulation only) truth.
+    """One flight on one clock: IMU, GNSS, landmark observations, the aircraft sensors (barometer,
+    magnetometer, airspeed) where present, and truth (simulation, or a log's ground truth).
 
-    Truth is for evaluation only; estimators never read ``truth``, ``landmarks_truth`` or
-    ``imu_errors_truth``.
+    Truth and the autopilot's ``onboard`` estimate are for evaluation only; estimators never read
+    ``truth``, ``landmarks_truth``, ``imu_errors_truth`` or ``onboard``.
     """
 
     meta: FlightMeta
@@ -582,13 +662,20 @@ class FlightLog:
     truth: Trajectory | None = None
     landmarks_truth: LandmarkMap | None = None
     imu_errors_truth: Mapping[str, object] | None = None  #: JSON-able, the drawn IMU errors
+    baro: BaroSamples | None = None
+    mag: MagSamples | None = None
+    airspeed: AirspeedSamples | None = None
+    #: the autopilot's own in-flight estimate (PX4 EKF2, ArduPilot EKF3), for comparison only
+    onboard: Trajectory | None = None
 
     def __post_init__(self):
         if len(self.imu) < 2:
             raise DataValidationError("a flight log needs at least 2 IMU samples", stream="imu")
         object.__setattr__(self, "landmarks", tuple(self.landmarks))
         t0, t1 = float(self.imu.t[0]), float(self.imu.t[-1])
-        streams = [("gnss", self.gnss)] + [(f"landmarks[{o.kind}]", o) for o in self.landmarks]
+        streams = [("gnss", self.gnss), ("baro", self.baro), ("mag", self.mag),
+                   ("airspeed", self.airspeed)]
+        streams += [(f"landmarks[{o.kind}]", o) for o in self.landmarks]
         for name, s in streams:
             if s is None or len(s) == 0:
                 continue
@@ -611,7 +698,8 @@ class FlightLog:
 
     def without_truth(self) -> "FlightLog":
         """The log as an estimator may see it."""
-        return dataclasses.replace(self, truth=None, landmarks_truth=None, imu_errors_truth=None)
+        return dataclasses.replace(self, truth=None, landmarks_truth=None, imu_errors_truth=None,
+                                   onboard=None)
 
 
 # ----------------------------------------------------------------------------- vehicle

@@ -143,3 +143,38 @@ def test_noise_spec_errors_name_the_key():
     s = noise_from_spec({"preset": "tactical", "accel_bias_sigma_mg": 2.0})
     assert s.accel_bias_sigma == pytest.approx(2e-3 * 9.80665)
     assert s.gyro_arw == preset("tactical").gyro_arw
+
+
+# ----------------------------------------------------------------- aircraft sensor streams
+
+def _imu_log(**streams):
+    from slamnav.types import FlightLog, FlightMeta, ImuNoiseSpec, ImuSamples
+    t = np.arange(0.0, 10.0, 0.01)
+    imu = ImuSamples(t, np.zeros((t.size, 3)), np.zeros((t.size, 3)))
+    noise = ImuNoiseSpec(1e-4, 1e-3, 1e-5, 1e-3, 3600.0)
+    return FlightLog(meta=FlightMeta(name="x", imu_noise=noise), imu=imu, **streams)
+
+
+def test_aircraft_streams_validate_and_ride_on_the_log():
+    from slamnav.types import AirspeedSamples, BaroSamples, MagSamples
+    t = np.arange(0.0, 10.0, 0.1)
+    baro = BaroSamples(t, np.linspace(100, 110, t.size), np.full(t.size, 0.5))
+    mag = MagSamples(t, np.tile([0.2, 0.0, 0.4], (t.size, 1)), np.full((t.size, 3), 0.005))
+    arsp = AirspeedSamples(t, np.full(t.size, 18.0), np.full(t.size, 0.7))
+    log = _imu_log(baro=baro, mag=mag, airspeed=arsp)
+    assert len(log.baro) == len(log.mag) == len(log.airspeed) == t.size
+    assert not log.mag.field_b.flags.writeable
+    with pytest.raises(DataValidationError, match="sigma_m must be > 0"):
+        BaroSamples(t, np.zeros(t.size), np.zeros(t.size))
+    with pytest.raises(DataValidationError, match="time goes backwards"):
+        AirspeedSamples(t[::-1], np.ones(t.size), np.ones(t.size))
+    with pytest.raises(DataValidationError, match="does not overlap"):
+        _imu_log(baro=BaroSamples(t + 100.0, np.zeros(t.size), np.ones(t.size)))
+
+
+def test_without_truth_drops_the_onboard_estimate():
+    from slamnav.types import Trajectory
+    t = np.array([0.0, 1.0])
+    onboard = Trajectory(t, np.zeros((2, 3)), np.zeros((2, 3)), np.tile([1.0, 0, 0, 0], (2, 1)))
+    log = _imu_log(onboard=onboard)
+    assert log.onboard is not None and log.without_truth().onboard is None
