@@ -78,8 +78,9 @@ class EkfEstimator:
         vehicle = VehicleSpec.from_extra(meta.extra)
         nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
                if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
+        aids = tuple(a for a in (zs, nhc) if a is not None)
         fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
-                          zs, nhc, per_sample_sigmas(sat, dt) if sat.count else None)
+                          aids, per_sample_sigmas(sat, dt) if sat.count else None)
         counters.update(fwd.counters)
         counters["imu_saturated_samples"] = sat.count
         counters["gnss_time_jumps"] = int(jumps.t.size)

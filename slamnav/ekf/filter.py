@@ -18,6 +18,7 @@ import logging
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 from ..chi2 import chi2_ppf
@@ -26,10 +27,9 @@ from ..ins.alignment import Alignment
 from ..progress import Progress
 from ..types import GnssFixes
 from . import _propagate, _update
+from .aids import Aid
 from .config import EkfConfig
 from .gating import GateBook
-from .nhc import NhcUpdater
-from .standstill_updates import StandstillUpdater
 from .states import StateLayout
 
 log = logging.getLogger(__name__)
@@ -160,8 +160,7 @@ def saturation_noise(P: np.ndarray, t: np.ndarray, sig_v: np.ndarray, sig_th: np
 
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
                 cfg: EkfConfig, lever_arm_b, progress: Progress,
-                standstill: StandstillUpdater | None = None,
-                nhc: NhcUpdater | None = None, saturation=None) -> ForwardResult:
+                aids: Sequence[Aid] = (), saturation=None) -> ForwardResult:
     n = layout.n_total  # estimated states + Schmidt consider states
     N = t.size
     k0 = align.k0
@@ -180,11 +179,8 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     fixes, fix_k, use_vel, fix_lla, fix_vel = _gnss_schedule(gnss, t, k0, cfg, counters)
     t_cov = np.arange(t[k0], t[-1] + 1e-9, cfg.cov_output_interval_s)
     k_cov = np.unique(np.clip(np.searchsorted(t, t_cov, side="left"), k0, N - 1))
-    zk = standstill.k if standstill is not None else np.zeros(0, dtype=np.int64)
-    zset = set(zk.tolist())
-    hk = nhc.k if nhc is not None else np.zeros(0, dtype=np.int64)
-    hset = set(hk.tolist())
-    bounds = np.unique(np.concatenate([fix_k, k_cov, zk, hk, [k0, N - 1]]))
+    aid_sets = [set(a.k.tolist()) for a in aids]
+    bounds = np.unique(np.concatenate([fix_k, k_cov, *[a.k for a in aids], [k0, N - 1]]))
     bounds = bounds[bounds >= k0]
     dtm = float(np.median(dt[k0 + 1:])) if N - k0 > 2 else 0.01
     n_cov = max(1, int(round(1.0 / (dtm * cfg.cov_rate_hz))))
@@ -248,11 +244,12 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                     counters["heading_resets"] += 1
                     events.append((tg, "heading initialised from the GNSS course"))
                 eps_rho = max(eps_rho, _fuse_fix(fc, j, tg, int(b), has_v, dx_ep))
-            if b in zset:
-                standstill.update(int(b), nav, par, P, dx_ep, counters)
-            if b in hset:
-                nhc.update(nav, par, P, dx_ep, counters)
-            if b in zset or b in hset:
+            aided = False
+            for aid, ks in zip(aids, aid_sets):
+                if b in ks:
+                    aid.update(int(b), nav, par, P, dx_ep, counters)
+                    aided = True
+            if aided:
                 par_k.append(b)
                 par_hist.append(par.copy())
             out_nav[b] = nav

@@ -51,7 +51,7 @@ class NhcUpdater:
         self.thr = float(chi2.ppf(cfg.gate_probability, 2)) if cfg.gate_probability > 0 else -1.0
         self._R = np.empty((3, 3))
 
-    def update(self, nav, par, P, dx_ep, counters) -> None:
+    def update(self, b: int, nav, par, P, dx_ep, counters) -> None:
         from .standstill_updates import gated_update
         quat_to_dcm_s(nav[6], nav[7], nav[8], nav[9], self._R)
         z, H, Rd = nhc_zhr(nav[3:6], self._R, self.R_vb, P.shape[0], self.cfg.nhc_sigma_mps)
