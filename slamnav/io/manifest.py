@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
+import dataclasses
 from dataclasses import dataclass, fields
 from pathlib import Path
 from types import MappingProxyType
@@ -32,10 +33,12 @@ from types import MappingProxyType
 import numpy as np
 
 from ..configtools import from_dict, load_toml, located, toml_key_line
-from ..errors import ConfigError, DataValidationError
+from ..errors import ConfigError, DataValidationError, LogFormatError
 from ..frames import R_body_from_axes
 from ..imu_presets import noise_from_spec
 from ..types import FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples, VehicleSpec
+from . import manifest_aircraft as air
+from .manifest_aircraft import AirspeedSection, BaroSection, MagSection, OnboardSection
 from .readers import READERS, ReadOptions
 from .readers.gpstime import describe_span
 from .readers.streams import CLOCK_GPST, GnssStream, ImuStream
@@ -117,8 +120,15 @@ class Manifest:
     gnss: GnssSection | None = None
     truth: TruthSection | None = None
     vehicle: VehicleSection | None = None
+    baro: BaroSection | None = None
+    mag: MagSection | None = None
+    airspeed: AirspeedSection | None = None
+    onboard: OnboardSection | None = None
     name: str = ""
     description: str = ""
+    #: an autopilot log as [imu]: read the sections left out from the same file
+    #: (slamnav/io/manifest_aircraft.py)
+    from_imu_file: bool = True
 
 
 def _required(cls, data: dict, prefix: str, source) -> None:
@@ -134,7 +144,7 @@ def parse_manifest(path: str | Path) -> Manifest:
     data = load_toml(path)
     _required(Manifest, data, "", path)
     for name, cls in (("imu", ImuSection), ("gnss", GnssSection), ("truth", TruthSection),
-                      ("vehicle", VehicleSection)):
+                      ("vehicle", VehicleSection), *air.SECTION_CLASSES.items()):
         if name in data:
             if not isinstance(data[name], dict):
                 raise ConfigError("must be a table", source=path, key=name)
@@ -143,26 +153,36 @@ def parse_manifest(path: str | Path) -> Manifest:
         m = from_dict(Manifest, data, source=path)
     except ConfigError as e:
         raise located(e, path) from None
-    for sec, stream in ((m.imu, "imu"), (m.gnss, "gnss"), (m.truth, "truth")):
+    for stream in ("imu", "gnss", "truth", *air.SECTION_CLASSES):
+        sec = getattr(m, stream)
         if sec is None:
             continue
         r = READERS.get(sec.format)
         if r is None:
             raise ConfigError(f"unknown format {sec.format!r} (known: {', '.join(READERS)})",
                               source=path, key=f"{stream}.format")
-        if getattr(r, stream) is None:
-            ok = [n for n, rr in READERS.items() if getattr(rr, stream) is not None]
+        if not _has_stream(r, stream):
+            ok = [n for n, rr in READERS.items() if _has_stream(rr, stream)]
             raise ConfigError(f"format {sec.format!r} has no {stream} stream (formats with one: "
                               f"{', '.join(ok)})", source=path, key=f"{stream}.format")
         if not (math.isfinite(sec.time_offset_s) and abs(sec.time_offset_s) < 1e10):
             raise manifest_error("must be finite seconds (|offset| < 1e10)", path,
                                  f"{stream}.time_offset_s")
+        if stream in air.SENSORS:
+            air.check_sigma(stream, sec, lambda msg, key: manifest_error(msg, path, key))
     _imu_range(m.imu, path)  # validated here, before any log is read
     if m.gnss is not None:
         _check_gnss_section(m.gnss, path)
     if m.vehicle is not None:
         _vehicle(m.vehicle, path)
     return m
+
+
+def _has_stream(r, stream: str) -> bool:
+    """Whether reader ``r`` gives ``stream`` (a ``[truth]`` may be a log's ground truth)."""
+    if stream == "truth":
+        return r.truth is not None or r.ground_truth is not None
+    return getattr(r, stream) is not None
 
 
 def _vehicle(sec: VehicleSection, source) -> dict[str, str]:
@@ -270,28 +290,119 @@ def _gnss_fixes(gs: GnssStream, sec: GnssSection, t: np.ndarray, source) -> Gnss
                      vel_sigma_n=vsig[keep], quality=q[keep])
 
 
+def _with_implied(m: Manifest, base: Path) -> tuple[Manifest, frozenset]:
+    """``m`` with the sections an autopilot log gives by default (manifest_aircraft.py), and
+    their names."""
+    cls = {"gnss": GnssSection, "truth": TruthSection, **air.SECTION_CLASSES}
+    implied = air.implied_sections(m, base, _resolve)
+    return dataclasses.replace(m, **{name: cls[name](path=p, format=f)
+                                     for name, (_n, p, f) in implied.items()}), frozenset(implied)
+
+
+def _read_gnss(m: Manifest, base: Path, imu: ImuStream, path: Path) -> GnssStream | None:
+    if m.gnss is None:
+        return None
+    g = m.gnss
+    gopts = ReadOptions(gps_week=g.gps_week, origin_lla_deg=g.origin_lla, sigma_m=g.sigma_m,
+                        vel_sigma_mps=g.vel_sigma_mps)
+    gs = READERS[g.format].gnss(_resolve(base, g.path), gopts)
+    if len(gs) == 0:
+        raise DataValidationError("no usable GNSS fixes in the file", stream="gnss")
+    if gs.clock != imu.clock:
+        raise ConfigError(f"the IMU ({m.imu.format}: {_clock_name(imu.clock)}) and the GNSS "
+                          f"({g.format}: {_clock_name(gs.clock)}) are on different clocks",
+                          source=path, key="gnss.format")
+    return gs
+
+
+def _read_fixes(m: Manifest, gs: GnssStream, t_imu: np.ndarray, ref: int, imu: ImuStream,
+                path: Path) -> GnssFixes:
+    t_g = (gs.t0_s - ref) + gs.t + m.gnss.time_offset_s
+    _check_overlap("gnss", t_g, t_imu, ref, imu.clock, gs.source, imu.source)
+    inside = (t_g >= t_imu[0]) & (t_g <= t_imu[-1])
+    if not inside.all():
+        log.info("%s: %d GNSS fixes outside the IMU span dropped", path, int((~inside).sum()))
+    fixes = _gnss_fixes(_select(gs, inside), m.gnss, t_g[inside], path)
+    if len(fixes) == 0:
+        raise DataValidationError(f"no GNSS fix with Q <= {m.gnss.max_q} inside the IMU span",
+                                  stream="gnss")
+    return fixes
+
+
+def _read_nav(stream: str, sec, base: Path, ref: int, imu: ImuStream, path: Path,
+              implied: frozenset = frozenset()):
+    """A navigation solution of an autopilot log (``[onboard]``, or ``[truth]`` from a
+    simulator's ground truth) as (Trajectory, whether its height is known). One read by default
+    (not written in the manifest) that the log cannot give is left out with a warning: it is
+    for evaluation only."""
+    r = READERS[sec.format]
+    fn = r.onboard if stream == "onboard" else r.ground_truth
+    try:
+        ns = fn(_resolve(base, sec.path), ReadOptions())
+        air.check_clock(stream, ns.clock, imu.clock, sec.format, path)
+        t = (ns.t0_s - ref) + ns.t + sec.time_offset_s
+        return air.nav_trajectory(ns, t, reference=stream == "truth"), ns.height_known
+    except (LogFormatError, DataValidationError) as e:
+        if stream not in implied:
+            raise
+        log.warning("%s: no %s trajectory read (%s)", path, stream, str(e)[-200:])
+        return None, True
+
+
+def _read_truth(m: Manifest, base: Path, ref: int, imu: ImuStream, path: Path,
+                implied: frozenset):
+    if m.truth is None:
+        return None, True
+    r = READERS[m.truth.format]
+    if r.truth is not None:
+        return r.truth(_resolve(base, m.truth.path), ref - m.truth.time_offset_s), True
+    return _read_nav("truth", m.truth, base, ref, imu, path, implied)
+
+
+def _read_sensor(name: str, m: Manifest, base: Path, ref: int, imu: ImuStream,
+                 t_imu: np.ndarray, R: np.ndarray, path: Path):
+    sec = getattr(m, name)
+    s = getattr(READERS[sec.format], name)(_resolve(base, sec.path), ReadOptions())
+    air.check_clock(name, s.clock, imu.clock, sec.format, path)
+    t = (s.t0_s - ref) + s.t + sec.time_offset_s
+    _check_overlap(name, t, t_imu, ref, imu.clock, s.source, imu.source)
+    inside = (t >= t_imu[0]) & (t <= t_imu[-1])
+    if not inside.all():
+        log.info("%s: %d %s samples outside the IMU span dropped", path, int((~inside).sum()),
+                 name)
+    s = dataclasses.replace(s, t=s.t[inside], values=s.values[inside], sigma=s.sigma[inside])
+    return air.sensor_samples(s, air.section_sigma(name, sec), t[inside], R)
+
+
+def _aircraft(m: Manifest, base: Path, ref: int, imu: ImuStream, t_imu: np.ndarray,
+              R: np.ndarray, path: Path, implied: frozenset) -> tuple[dict, dict[str, str]]:
+    """The FlightLog's aircraft streams and onboard estimate, and their FlightMeta.extra."""
+    out: dict = {}
+    extra: dict[str, str] = {}
+    for name in air.SENSORS:
+        sec = getattr(m, name)
+        if sec is not None:
+            out[name] = _read_sensor(name, m, base, ref, imu, t_imu, R, path)
+            extra[f"{name}_format"] = sec.format
+    if m.onboard is not None:
+        out["onboard"], known = _read_nav("onboard", m.onboard, base, ref, imu, path, implied)
+        if out["onboard"] is not None:
+            extra["onboard_format"] = m.onboard.format
+        if not known:
+            extra["onboard_height"] = "unknown"
+    return out, extra
+
+
 def load_manifest(path: str | Path) -> FlightLog:
     """Read a dataset manifest and the logs it names into one FlightLog (see module doc)."""
     path = Path(path)
-    m = parse_manifest(path)
     base = path.resolve().parent
+    m, implied = _with_implied(parse_manifest(path), base)
     isec = m.imu
-    iopts = ReadOptions(gps_week=isec.gps_week)
-    imu = READERS[isec.format].imu(_resolve(base, isec.path), iopts)
+    imu = READERS[isec.format].imu(_resolve(base, isec.path), ReadOptions(gps_week=isec.gps_week))
     R = _R_body_imu(isec, imu, path)
     noise = _noise(isec, path)
-    gs = None
-    if m.gnss is not None:
-        g = m.gnss
-        gopts = ReadOptions(gps_week=g.gps_week, origin_lla_deg=g.origin_lla, sigma_m=g.sigma_m,
-                            vel_sigma_mps=g.vel_sigma_mps)
-        gs = READERS[g.format].gnss(_resolve(base, g.path), gopts)
-        if len(gs) == 0:
-            raise DataValidationError("no usable GNSS fixes in the file", stream="gnss")
-        if gs.clock != imu.clock:
-            raise ConfigError(f"the IMU ({isec.format}: {_clock_name(imu.clock)}) and the GNSS "
-                              f"({g.format}: {_clock_name(gs.clock)}) are on different clocks",
-                              source=path, key="gnss.format")
+    gs = _read_gnss(m, base, imu, path)
     # common reference: the whole second at or before the first sample
     firsts = [imu.t0_s + imu.t[0] + isec.time_offset_s]
     if gs is not None:
@@ -303,23 +414,11 @@ def load_manifest(path: str | Path) -> FlightLog:
     if gaps:
         log.warning("%s: %d IMU gaps longer than 3 sample periods (reported, not filled), e.g. "
                     "%.3f -> %.3f s after %d", imu.source, len(gaps), gaps[0][0], gaps[0][1], ref)
-    fixes = None
-    if gs is not None:
-        t_g = (gs.t0_s - ref) + gs.t + m.gnss.time_offset_s
-        _check_overlap("gnss", t_g, t_imu, ref, imu.clock, gs.source, imu.source)
-        inside = (t_g >= t_imu[0]) & (t_g <= t_imu[-1])
-        if not inside.all():
-            log.info("%s: %d GNSS fixes outside the IMU span dropped", path,
-                     int((~inside).sum()))
-        gs_in = _select(gs, inside)
-        fixes = _gnss_fixes(gs_in, m.gnss, t_g[inside], path)
-        if len(fixes) == 0:
-            raise DataValidationError(f"no GNSS fix with Q <= {m.gnss.max_q} inside the IMU span",
-                                      stream="gnss")
-    truth = None
-    if m.truth is not None:
-        tr = READERS[m.truth.format].truth(_resolve(base, m.truth.path), ref - m.truth.time_offset_s)
-        truth = tr
+    fixes = None if gs is None else _read_fixes(m, gs, t_imu, ref, imu, path)
+    truth, truth_height_known = _read_truth(m, base, ref, imu, path, implied)
+    streams, air_extra = _aircraft(m, base, ref, imu, t_imu, R, path, implied)
+    if not truth_height_known:
+        air_extra["truth_height"] = "unknown"
     meta = FlightMeta(
         name=m.name or path.parent.name,
         imu_noise=noise,
@@ -332,9 +431,9 @@ def load_manifest(path: str | Path) -> FlightLog:
                "imu_path": imu.source, "gnss_format": m.gnss.format if m.gnss else "",
                "gnss_path": gs.source if gs else "", "clock": imu.clock,
                "description": m.description, **_imu_range(isec, path),
-               **(_vehicle(m.vehicle, path) if m.vehicle is not None else {})},
+               **(_vehicle(m.vehicle, path) if m.vehicle is not None else {}), **air_extra},
     )
-    return FlightLog(meta=meta, imu=samples, gnss=fixes, truth=truth)
+    return FlightLog(meta=meta, imu=samples, gnss=fixes, truth=truth, **streams)
 
 
 def _clock_name(clock: str) -> str:

@@ -64,6 +64,46 @@ class GnssStream:
         return int(self.t.size)
 
 
+@dataclass(frozen=True, eq=False)
+class SensorStream:
+    """An aircraft sensor on its own clock: ``kind`` ``"baro"`` (``values`` (N, 1) height m, up),
+    ``"mag"`` ((N, 3) gauss in the sensor's axes, see ``axes``) or ``"airspeed"`` ((N, 1) true
+    airspeed m/s); ``sigma`` the per-sample 1-sigma of the same shape, NaN where the file gives
+    none (the manifest fills it)."""
+
+    kind: str
+    t0_s: int
+    t: np.ndarray
+    values: np.ndarray
+    sigma: np.ndarray
+    clock: str
+    source: str
+    axes: str | None = None
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+@dataclass(frozen=True, eq=False)
+class NavStream:
+    """A navigation solution read from a log (an autopilot's estimate or a simulator's ground
+    truth): ``lla`` (lat_rad, lon_rad, h_m), ``vel_n`` NED m/s (NaN rows where absent),
+    ``q_nb`` body FRD -> NED scalar-first (NaN rows where absent)."""
+
+    t0_s: int
+    t: np.ndarray
+    lla: np.ndarray
+    vel_n: np.ndarray
+    q_nb: np.ndarray
+    clock: str
+    source: str
+    label: str = ""
+    height_known: bool = True  #: False when the log carries no height (it is then 0)
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
 def split_epoch(t_abs_whole: np.ndarray, t_abs_frac: np.ndarray | None = None) -> tuple[int, np.ndarray]:
     """Whole seconds (int array) + fractions -> ``(t0_s, t)`` with ``t0_s`` the first whole
     second."""
@@ -108,6 +148,20 @@ def check_increasing(t: np.ndarray, lines: np.ndarray, path, *, drop_duplicates:
         keep[dup] = False
         return np.flatnonzero(keep)
     return np.arange(t.size)
+
+
+def monotonic(t_us: np.ndarray, path, stream: str) -> np.ndarray:
+    """Index of the rows to keep of binary-log stamps ``t_us`` (integer microseconds): strictly
+    increasing (repeats dropped, logged); a stamp going backwards is a corrupt log, named by the
+    stream's message index."""
+    d = np.diff(t_us)
+    if (d < 0).any():
+        k = int(np.argmax(d < 0)) + 1
+        raise LogFormatError(f"{stream} time stamps go backwards at message {k}", path=path)
+    keep = np.concatenate([[True], d > 0])
+    if not keep.all():
+        log.warning("%s: %d repeated %s stamps dropped", path, int((~keep).sum()), stream)
+    return np.flatnonzero(keep)
 
 
 # ----------------------------------------------------------------- plausibility and units

@@ -5,8 +5,8 @@ at ``timestamp``; ``accelerometer_m_s2[3]`` m/s^2 at ``timestamp + accelerometer
 (interpolated onto the gyro stamps when the relative stamp is valid and non-zero). PX4's body
 frame is FRD.
 
-GNSS: ``sensor_gps`` (PX4 v1.14 and later) if logged, else ``vehicle_gps_position`` (older logs),
-instance 0. Field names of both generations: ``lat``/``lon`` (int, 1e-7 deg) or ``latitude_deg``/
+GNSS: ``sensor_gps`` (PX4 v1.14 and later) or ``vehicle_gps_position`` (all versions), whichever
+has more messages (PX4 often logs one at a reduced rate), instance 0. Field names of both generations: ``lat``/``lon`` (int, 1e-7 deg) or ``latitude_deg``/
 ``longitude_deg``; ``alt_ellipsoid`` (mm) or ``altitude_ellipsoid_m``, falling back to the MSL
 ``alt``/``altitude_msl_m`` with a warning when no ellipsoidal height is logged; ``eph``/``epv`` (m)
 as the north/east and down 1-sigma; ``vel_n_m_s, vel_e_m_s, vel_d_m_s`` where ``vel_ned_valid``
@@ -35,7 +35,7 @@ from ...errors import LogFormatError
 from ..inputs import MAX_BINARY_LOG_BYTES, check_regular_file, log_format_error
 from .gpstime import gps_minus_utc
 from .streams import (CLOCK_GPST, GnssStream, ImuStream, ReadOptions, check_gnss_units,
-                      check_imu_units)
+                      check_imu_units, monotonic)
 
 log = logging.getLogger(__name__)
 
@@ -48,16 +48,29 @@ _FIX_TO_Q = {6: 1, 5: 2, 4: 4, 3: 5}
 _UNIX_TO_GPS_EPOCH_US = 315964800 * 1_000_000
 
 
+#: the topics slamnav reads (the aircraft sensors and navigation solutions: ulog_sensors.py,
+#: ulog_nav.py); only these are parsed
+AIRCRAFT_TOPICS = ("vehicle_air_data", "sensor_baro", "vehicle_magnetometer", "sensor_mag",
+                   "airspeed_validated", "airspeed")
+NAV_TOPICS = ("vehicle_global_position", "vehicle_attitude", "vehicle_local_position",
+              "vehicle_global_position_groundtruth", "vehicle_attitude_groundtruth",
+              "vehicle_local_position_groundtruth")
+#: EKF2 tuning parameters read from the log (default sigmas of the aircraft sensors)
+PARAMS = ("EKF2_BARO_NOISE", "EKF2_MAG_NOISE", "EKF2_EAS_NOISE")
+
+
 @functools.lru_cache(maxsize=4)
-def _parse(path: str, mtime_ns: int, size: int) -> dict:
-    """Topics of interest as {name: {field: array}} (instance 0). Cached per file version."""
+def _parse(path: str, mtime_ns: int, size: int) -> tuple[dict, dict]:
+    """Topics of interest as {name: {field: array}} (instance 0: a second baro or magnetometer
+    is not read), and the parameters of :data:`PARAMS` the log has. Cached per file version."""
     from pyulog import ULog
 
     out = io.StringIO()
     try:
         # open the file here: pyulog leaks its own handle when parsing fails
         with open(path, "rb") as fh, contextlib.redirect_stdout(out):
-            ulog = ULog(fh, message_name_filter_list=[IMU_TOPIC, *GPS_TOPICS],
+            ulog = ULog(fh, message_name_filter_list=[IMU_TOPIC, *GPS_TOPICS, *AIRCRAFT_TOPICS,
+                                                      *NAV_TOPICS],
                         disable_str_exceptions=True)
     except Exception as e:  # pyulog raises assorted errors on corrupt files
         raise LogFormatError(f"not a readable ULog file ({type(e).__name__}: {e})"[:300],
@@ -70,10 +83,23 @@ def _parse(path: str, mtime_ns: int, size: int) -> dict:
     for d in ulog.data_list:
         if d.multi_id == 0 and d.name not in topics:
             topics[d.name] = {k: np.asarray(v) for k, v in d.data.items()}
-    return topics
+    others = sorted({d.name for d in ulog.data_list if d.multi_id > 0})
+    if others:
+        log.info("%s: instance 0 read of the multi-instance topics %s", path, ", ".join(others))
+    params = {k: ulog.initial_parameters[k] for k in PARAMS if k in ulog.initial_parameters}
+    return topics, params
 
 
-def _topics(path: Path) -> dict:
+def topics_of(path: Path) -> dict:
+    return _parsed(path)[0]
+
+
+def log_params(path: Path) -> dict:
+    """The EKF2 parameters of :data:`PARAMS` the log records (name -> value)."""
+    return _parsed(path)[1]
+
+
+def _parsed(path: Path) -> tuple[dict, dict]:
     check_regular_file(path, MAX_BINARY_LOG_BYTES, log_format_error)
     st = os.stat(path)
     return _parse(str(path), st.st_mtime_ns, st.st_size)
@@ -88,7 +114,7 @@ def _vec(topic: dict, names: tuple[str, ...], what: str, path) -> np.ndarray:
                          f"found {', '.join(sorted(topic))[:200]})", path=path)
 
 
-def _first(topic: dict, *names: str) -> np.ndarray | None:
+def first_field(topic: dict, *names: str) -> np.ndarray | None:
     for n in names:
         if n in topic:
             return topic[n]
@@ -96,10 +122,14 @@ def _first(topic: dict, *names: str) -> np.ndarray | None:
 
 
 def _gps_topic(topics: dict) -> tuple[str, dict] | None:
+    """The GPS topic with the most messages (PX4 logs the same receiver's fixes as both, often
+    one of them at a reduced rate); ``sensor_gps`` on a tie."""
+    best = None
     for name in GPS_TOPICS:
-        if name in topics and topics[name].get("timestamp", np.zeros(0)).size:
-            return name, topics[name]
-    return None
+        n = topics[name].get("timestamp", np.zeros(0)).size if name in topics else 0
+        if n and (best is None or n > best[0]):
+            best = (n, name)
+    return None if best is None else (best[1], topics[best[1]])
 
 
 def _utc_offset_us(topics: dict) -> int | None:
@@ -115,7 +145,7 @@ def _utc_offset_us(topics: dict) -> int | None:
     return int(np.median(utc[ok] - ts[ok]))
 
 
-def _to_clock(boot_us: np.ndarray, topics: dict, path: Path) -> tuple[int, np.ndarray, str]:
+def to_clock(boot_us: np.ndarray, topics: dict, path: Path) -> tuple[int, np.ndarray, str]:
     boot_us = boot_us.astype(np.int64)
     off = _utc_offset_us(topics)
     if off is None:
@@ -126,19 +156,6 @@ def _to_clock(boot_us: np.ndarray, topics: dict, path: Path) -> tuple[int, np.nd
     gps_us = utc_us + leap * 1_000_000
     t0 = int(gps_us[0] // 1_000_000) if gps_us.size else 0
     return t0, (gps_us - t0 * 1_000_000) / 1e6, CLOCK_GPST
-
-
-def _monotonic(t_us: np.ndarray, path, stream: str) -> np.ndarray:
-    """Index of the rows to keep: strictly increasing stamps (repeats dropped, logged);
-    a stamp going backwards is a corrupt log."""
-    d = np.diff(t_us)
-    if (d < 0).any():
-        k = int(np.argmax(d < 0)) + 1
-        raise LogFormatError(f"{stream} time stamps go backwards at message {k}", path=path)
-    keep = np.concatenate([[True], d > 0])
-    if not keep.all():
-        log.warning("%s: %d repeated %s stamps dropped", path, int((~keep).sum()), stream)
-    return np.flatnonzero(keep)
 
 
 def read_ulog_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:
@@ -153,7 +170,7 @@ def read_ulog_gnss(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssS
 
 
 def _read_ulog_imu(path: Path) -> ImuStream:
-    topics = _topics(path)
+    topics = topics_of(path)
     sc = topics.get(IMU_TOPIC)
     if sc is None or sc.get("timestamp", np.zeros(0)).size < 2:
         raise LogFormatError(f"no {IMU_TOPIC} messages (found topics: "
@@ -161,7 +178,7 @@ def _read_ulog_imu(path: Path) -> ImuStream:
     ts = sc["timestamp"].astype(np.int64)
     gyro = _vec(sc, _GYRO, "gyro", path)
     accel = _vec(sc, _ACCEL, "accelerometer", path)
-    keep = _monotonic(ts, path, IMU_TOPIC)
+    keep = monotonic(ts, path, IMU_TOPIC)
     ts, gyro, accel = ts[keep], gyro[keep], accel[keep]
     if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
         bad = int(np.argmax(~(np.isfinite(gyro).all(1) & np.isfinite(accel).all(1))))
@@ -175,13 +192,13 @@ def _read_ulog_imu(path: Path) -> ImuStream:
             if (np.diff(ta) > 0).all():
                 accel = np.column_stack([np.interp(ts, ta, accel[:, i]) for i in range(3)])
     check_imu_units(gyro, accel, str(path))
-    t0, t, clock = _to_clock(ts, topics, path)
+    t0, t, clock = to_clock(ts, topics, path)
     return ImuStream(t0_s=t0, t=t, gyro=gyro, accel=accel, clock=clock, source=str(path),
                      axes="frd")
 
 
 def _read_ulog_gnss(path: Path) -> GnssStream:
-    topics = _topics(path)
+    topics = topics_of(path)
     g = _gps_topic(topics)
     if g is None:
         raise LogFormatError(f"no GPS topic ({' or '.join(GPS_TOPICS)}) in the log", path=path)
@@ -192,21 +209,21 @@ def _read_ulog_gnss(path: Path) -> GnssStream:
         lat, lon = d["lat"].astype(float) * 1e-7, d["lon"].astype(float) * 1e-7
     else:
         raise LogFormatError(f"{name} has no latitude/longitude fields", path=path)
-    h = _first(d, "altitude_ellipsoid_m", "alt_ellipsoid")
+    h = first_field(d, "altitude_ellipsoid_m", "alt_ellipsoid")
     scale = 1.0 if "altitude_ellipsoid_m" in d else 1e-3
     if h is None or not np.any(h):
-        h = _first(d, "altitude_msl_m", "alt")
+        h = first_field(d, "altitude_msl_m", "alt")
         scale = 1.0 if "altitude_msl_m" in d else 1e-3
         if h is None:
             raise LogFormatError(f"{name} has no altitude field", path=path)
         log.warning("%s: no ellipsoidal height logged: using the MSL altitude (vertical offset "
                     "by the geoid undulation)", path)
     h = h.astype(float) * scale
-    ts = _first(d, "timestamp_sample")
+    ts = first_field(d, "timestamp_sample")
     if ts is None or not (ts > 0).all():
         ts = d["timestamp"]
     ts = ts.astype(np.int64)
-    fix = _first(d, "fix_type")
+    fix = first_field(d, "fix_type")
     fix = np.full(ts.size, 3) if fix is None else fix.astype(np.int64)
     q = np.array([_FIX_TO_Q.get(int(f), 0) for f in fix], dtype=np.int64)
     good = (q > 0) & np.isfinite(lat) & np.isfinite(lon) & np.isfinite(h) \
@@ -214,8 +231,8 @@ def _read_ulog_gnss(path: Path) -> GnssStream:
     if not good.any():
         raise LogFormatError(f"{name} has no 3-D fix", path=path)
     n = ts.size
-    eph = _first(d, "eph")
-    epv = _first(d, "epv")
+    eph = first_field(d, "eph")
+    epv = first_field(d, "epv")
     sig = np.column_stack([np.full(n, np.nan) if eph is None else eph.astype(float)] * 2
                           + [np.full(n, np.nan) if epv is None else epv.astype(float)])
     sig[~(np.isfinite(sig) & (sig > 0))] = np.nan
@@ -231,10 +248,10 @@ def _read_ulog_gnss(path: Path) -> GnssStream:
             okv = valid & np.isfinite(s) & (s > 0)
             vsig[okv] = s[okv, None]
     sel = np.flatnonzero(good)
-    sel = sel[_monotonic(ts[sel], path, name)]
+    sel = sel[monotonic(ts[sel], path, name)]
     lla_deg = np.column_stack([lat, lon, h])[sel]
     check_gnss_units(lla_deg, vel[sel], str(path), None, (sig[sel], vsig[sel]))
-    t0, t, clock = _to_clock(ts[sel], topics, path)
+    t0, t, clock = to_clock(ts[sel], topics, path)
     lla = np.column_stack([np.radians(lla_deg[:, :2]), lla_deg[:, 2]])
     return GnssStream(t0_s=t0, t=t, lla=lla, pos_sigma_n=sig[sel], vel_n=vel[sel],
                       vel_sigma_n=vsig[sel], quality=q[sel], clock=clock, source=str(path))
