@@ -36,7 +36,7 @@ from .configtools import to_dict
 from .errors import OutputError, SlamnavError
 from .estimator import RunResult, get_estimator
 from .io.atomic import write_text_atomic
-from .io.logs import load_log
+from .io.logs import input_summary, load_log
 from .io.run_dir import (RUN_JSON, RunFolder, commit_run_folder, discard_run_folder,
                          extra_trajectory_file, open_run_folder, output_errors)
 from .io.trajectory_csv import write_trajectory_csv
@@ -218,6 +218,7 @@ def _run_record(log: FlightLog, estimator: str, result: RunResult, config: Slamn
         "cpu_time_s": cpu,
         "timings_s": timings,
         "imu_samples": len(log.imu),
+        "inputs": input_summary(log),
         "imu_samples_per_wall_s": len(log.imu) / wall if wall > 0 else None,
         "realtime_factor": log.duration_s / wall if wall > 0 else None,
         "peak_memory_mb": _peak_rss_mb(),

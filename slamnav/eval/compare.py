@@ -1,4 +1,8 @@
-"""``slamnav eval DIR...``: compare finished runs against the truth of their log.
+"""``slamnav eval DIR...``: compare finished runs against the truth of their log, and against the
+autopilot's onboard estimate where the log has one (:mod:`.onboard`: ``vs_onboard/...`` keys,
+``vs_onboard_<run>.png`` plots of slamnav minus onboard, and, with a truth, the onboard estimate
+scored as one more column of the table). A log with an onboard estimate but no truth is
+evaluated against the onboard estimate only.
 
 Each run folder holds ``trajectory.csv``, ``run.json`` (with ``log``: the native log or manifest
 used, ``estimator``, ``time_ref_s``) and maybe ``map.csv`` and ``metrics.json``. The truth is read
@@ -30,6 +34,7 @@ from ..types import FlightLog, LandmarkMap, Trajectory
 from .consistency import NeesSeries, nees_diag_series, nees_series
 from .errors import NavErrors, nav_errors
 from .metrics import run_metrics
+from .onboard import ONBOARD_LABEL, onboard_truth_metrics, vs_onboard, vs_onboard_metrics
 from .outage import OutageResult, find_outages, outage_errors
 from .table import markdown_table, text_table
 
@@ -44,11 +49,12 @@ class RunEval:
     run_dir: Path
     estimator: str
     metrics: dict
-    errors: NavErrors
+    errors: NavErrors | None  #: against the truth (None: the log has none, only an onboard)
     trajectory: Trajectory
     landmark_map: LandmarkMap | None = None
     nees: NeesSeries | None = None
     outages: list[OutageResult] = field(default_factory=list)
+    onboard_errors: NavErrors | None = None  #: the run minus the autopilot's onboard estimate
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,13 +121,17 @@ def evaluate_run_dirs(run_dirs: list[Path], out_dir: Path | None = None,
             if lp not in logs:
                 logs[lp] = _load_log(lp)
             log = logs[lp]
-            if log.truth is None:
-                raise SlamnavError(f"{d}: its log {lp} has no truth; only simulated logs or "
-                                   "manifests with a [truth] section can be evaluated")
+            if log.truth is None and log.onboard is None:
+                raise SlamnavError(f"{d}: its log {lp} has neither truth nor an onboard "
+                                   "estimate; only simulated logs, manifests with a [truth] "
+                                   "section, or autopilot logs can be evaluated")
             res = (results or {}).get(str(run.get("estimator")))
             runs.append(_evaluate_one(d, run, log, labels, res))
             task.advance(1)
     table = {r.label: r.metrics for r in runs}
+    ob = onboard_truth_metrics(logs[next(iter(logs))]) if len(logs) == 1 else None
+    if ob is not None:
+        table[ONBOARD_LABEL] = ob
     if out_dir is None:
         out_dir = Path(run_dirs[0]).resolve().parent / "eval"
     out_dir = Path(out_dir)
@@ -160,7 +170,13 @@ def _evaluate_one(d: Path, run: dict, log: FlightLog, labels: set[str], res=None
     if res is None and (d / "map.csv").exists():
         from ..mapping.export import read_map_csv
         lm = read_map_csv(d / "map.csv")
-    metrics = run_metrics(log, RunResult(estimator=name, trajectory=tr, landmark_map=lm))
+    ob = None if log.onboard is None else vs_onboard(tr, log.onboard)
+    metrics = vs_onboard_metrics(ob, height=log.meta.extra.get("onboard_height") != "unknown")
+    if log.truth is None:
+        metrics = {"estimator": name, **metrics}
+    else:
+        metrics = {**run_metrics(log, RunResult(estimator=name, trajectory=tr, landmark_map=lm)),
+                   **metrics}
     mj = d / "metrics.json"
     if mj.exists():
         stored = _read_json(mj)
@@ -169,6 +185,9 @@ def _evaluate_one(d: Path, run: dict, log: FlightLog, labels: set[str], res=None
         metrics["wall_s"] = float(run["wall_time_s"])
     label = name if name not in labels else f"{name} ({d.name})"
     labels.add(label)
+    if log.truth is None:
+        return RunEval(label=label, run_dir=d, estimator=name, metrics=metrics, errors=None,
+                       trajectory=tr, landmark_map=lm, onboard_errors=ob)
     err = nav_errors(tr, log.truth)
     gnss_t = None if log.gnss is None else log.gnss.t
     outs = outage_errors(err, find_outages(gnss_t, log.t_span))
@@ -179,7 +198,20 @@ def _evaluate_one(d: Path, run: dict, log: FlightLog, labels: set[str], res=None
             pos = np.sum((err.dp_n / err.pos_sigma_n) ** 2, axis=1)
             ns = NeesSeries(t=err.t, nees=diag, nees_pos=pos, source="per-axis sigmas")
     return RunEval(label=label, run_dir=d, estimator=name, metrics=metrics, errors=err,
-                   trajectory=tr, landmark_map=lm, nees=ns, outages=outs)
+                   trajectory=tr, landmark_map=lm, nees=ns, outages=outs, onboard_errors=ob)
+
+
+def _safe(label: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in label)
+
+
+def onboard_plots(runs: list[RunEval], outages, out_dir: Path) -> list[Path]:
+    """Per run, slamnav minus the onboard estimate over time (position, velocity, attitude)."""
+    from . import plots as P
+    return [P.plot_error_panels(r.label, r.onboard_errors, outages,
+                                out_dir / f"vs_onboard_{_safe(r.label)}.png",
+                                versus="the autopilot's onboard estimate")
+            for r in runs if r.onboard_errors is not None]
 
 
 def make_eval_plots(runs: list[RunEval], log: FlightLog, out_dir: Path,
@@ -190,10 +222,12 @@ def make_eval_plots(runs: list[RunEval], log: FlightLog, out_dir: Path,
     out_dir = Path(out_dir)
     gnss_t = None if log.gnss is None else log.gnss.t
     outages = find_outages(gnss_t, log.t_span)
-    paths = []
+    paths = onboard_plots(runs, outages, out_dir)
+    if log.truth is None:
+        return paths
     for r in runs:
-        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in r.label)
-        paths.append(P.plot_error_panels(r.label, r.errors, outages, out_dir / f"errors_{safe}.png"))
+        paths.append(P.plot_error_panels(r.label, r.errors, outages,
+                                         out_dir / f"errors_{_safe(r.label)}.png"))
     paths.append(P.plot_fig1({r.label: r.errors for r in runs}, outages, out_dir / "fig1_lat_vel.png"))
     ns = dict(nees or {})
     for r in runs:
@@ -210,6 +244,8 @@ def make_eval_plots(runs: list[RunEval], log: FlightLog, out_dir: Path,
     o = log.truth.lla[0]
     truth_en = lla_to_enu(log.truth.lla, o)
     tracks = {r.label: lla_to_enu(r.trajectory.lla, o) for r in runs}
+    if log.onboard is not None:
+        tracks[ONBOARD_LABEL] = lla_to_enu(log.onboard.lla, o)
     lm_true = None if log.landmarks_truth is None else lla_to_enu(log.landmarks_truth.lla, o)
     lm_est = {r.label: lla_to_enu(r.landmark_map.lla, o) for r in runs
               if r.landmark_map is not None and len(r.landmark_map)}

@@ -27,7 +27,9 @@ A truth that lacks velocity or attitude (``nan`` in its file, e.g. RTK positions
 :attr:`Trajectory.partial`) is scored on what it has: RMS values are over the epochs where the
 truth has the quantity; a quantity the truth lacks at every evaluated epoch is not reported
 (its keys, the 9-dof NEES and, without attitude, the RPE, which needs the true attitude, are
-absent) and ``truth_lacks`` names it (``"attitude"``, ``"velocity, attitude"``).
+absent) and ``truth_lacks`` names it (``"attitude"``, ``"velocity, attitude"``). A ground truth
+logged without altitude (PX4 SITL leaves it at 0: ``FlightMeta.extra["truth_height"] ==
+"unknown"``) lacks ``"height"``: the vertical, 3-D and NEES keys are absent.
 """
 
 from __future__ import annotations
@@ -57,7 +59,16 @@ NEEDS = {
                  "nees_mean", "nees_frac_in_95", "nees_dof", "nees_epochs", "nees_diag_mean"),
     "attitude": ("att_rmse_deg", "roll_rmse_deg", "pitch_rmse_deg", "yaw_rmse_deg",
                  "nees_mean", "nees_frac_in_95", "nees_dof", "nees_epochs", "nees_diag_mean"),
+    # a ground truth without altitude (PX4 SITL: FlightMeta.extra["truth_height"] = "unknown")
+    "height": ("pos_d_rmse_m", "pos_v_rmse_m", "pos_3d_rmse_m", "dh_rmse_m", "ate_m",
+               "nees_mean", "nees_pos_mean", "nees_frac_in_95", "nees_dof", "nees_epochs",
+               "nees_diag_mean"),
 }
+
+
+def truth_height_unknown(log: FlightLog) -> bool:
+    """Whether the log's truth carries no height (its vertical is then not scored)."""
+    return log.meta.extra.get("truth_height") == "unknown"
 
 
 def truth_lacks(err: NavErrors) -> tuple[str, ...]:
@@ -273,7 +284,7 @@ def run_metrics(log: FlightLog, result) -> dict[str, float | int | str]:
     idx, truth_at = match_truth(est, log.truth)
     err = nav_errors_matched(est, idx, truth_at)
     out: dict[str, float | int | str] = {"estimator": result.estimator}
-    lacks = truth_lacks(err)
+    lacks = truth_lacks(err) + (("height",) if truth_height_unknown(log) else ())
     out.update(error_metrics(err))
     if not lacks:
         out.update(consistency_metrics(err, est))

@@ -70,7 +70,8 @@ def _shade(ax, outages) -> None:
 
 
 def plot_error_panels(name: str, err: NavErrors, outages: list[tuple[float, float]],
-                      path: Path) -> Path:
+                      path: Path, versus: str = "truth") -> Path:
+    """Position, velocity, attitude error panels of one run (against ``versus``)."""
     plt = _plt()
     fig, axes = plt.subplots(3, 3, figsize=(13, 8.5), sharex=True)
     s = _dec(len(err))
@@ -97,7 +98,7 @@ def plot_error_panels(name: str, err: NavErrors, outages: list[tuple[float, floa
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=8, loc="upper left")
-    fig.suptitle(f"{name}: errors versus truth (grey: GNSS outages)")
+    fig.suptitle(f"{name}: errors versus {versus} (grey: GNSS outages)")
     fig.subplots_adjust(left=0.05, right=0.99, bottom=0.07, top=0.91, wspace=0.18, hspace=0.28)
     return _save(fig, path)
 

@@ -38,6 +38,11 @@ TABLE_ROWS: tuple[tuple[str, str], ...] = (
     ("accel_bias_err_mg", "accel bias error [mg]"),
     ("gyro_bias_level_err_dph", "gyro bias error, level-flight effective [deg/h]"),
     ("accel_bias_level_err_mg", "accel bias error, level-flight effective [mg]"),
+    ("vs_onboard/pos_h_rms_m", "minus onboard: horizontal RMS [m]"),
+    ("vs_onboard/pos_v_rms_m", "minus onboard: vertical RMS [m]"),
+    ("vs_onboard/vel_rms_mps", "minus onboard: velocity RMS [m/s]"),
+    ("vs_onboard/att_rms_deg", "minus onboard: attitude RMS [deg]"),
+    ("vs_onboard/yaw_max_deg", "minus onboard: max yaw difference [deg]"),
     ("wall_s", "wall time [s]"),
     ("truth_lacks", "truth lacks (not scored)"),
 )

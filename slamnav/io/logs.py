@@ -10,6 +10,16 @@ from ..types import FlightLog
 from .native import is_native_log, read_flightlog
 
 
+def input_summary(log: FlightLog) -> dict[str, int]:
+    """How many measurements of each stream the log delivered to the estimator (run.json
+    ``inputs``); the onboard estimate and the truth are counted as epochs, for evaluation."""
+    streams = {"imu": log.imu, "gnss": log.gnss, "baro": log.baro, "mag": log.mag,
+               "airspeed": log.airspeed, "onboard": log.onboard, "truth": log.truth}
+    out = {k: (0 if s is None else len(s)) for k, s in streams.items()}
+    out["landmark_obs"] = sum(len(o) for o in log.landmarks)
+    return out
+
+
 def load_log(path: str | Path) -> FlightLog:
     """A native log (``.h5`` written by simulate/import) or a dataset manifest (``.toml``)."""
     p = Path(path)

@@ -410,6 +410,7 @@ def load_manifest(path: str | Path) -> FlightLog:
     ref = int(math.floor(min(firsts)))
     t_imu = (imu.t0_s - ref) + imu.t + isec.time_offset_s
     samples = ImuSamples(t=t_imu, gyro=imu.gyro @ R.T, accel=imu.accel @ R.T)
+    _check_imu_rate(samples, imu.source)
     gaps = samples.gaps()
     if gaps:
         log.warning("%s: %d IMU gaps longer than 3 sample periods (reported, not filled), e.g. "
@@ -434,6 +435,20 @@ def load_manifest(path: str | Path) -> FlightLog:
                **(_vehicle(m.vehicle, path) if m.vehicle is not None else {}), **air_extra},
     )
     return FlightLog(meta=meta, imu=samples, gnss=fixes, truth=truth, **streams)
+
+
+#: below this median IMU rate no strapdown navigation is possible (logs written at a low
+#: logging rate, e.g. PX4's SDLOG_PROFILE without high-rate sensor_combined)
+MIN_IMU_RATE_HZ = 20.0
+
+
+def _check_imu_rate(imu: ImuSamples, source: str) -> None:
+    rate = imu.rate_hz
+    if not rate >= MIN_IMU_RATE_HZ:
+        raise DataValidationError(
+            f"{source}: the IMU is logged at {rate:.3g} Hz, too low for strapdown navigation "
+            f"(at least {MIN_IMU_RATE_HZ:g} Hz is needed; log the IMU at its full rate)",
+            stream="imu")
 
 
 def _clock_name(clock: str) -> str:

@@ -24,18 +24,24 @@ def _msg(kind: str, payload: bytes) -> bytes:
 
 
 def write_ulog(path: str | Path, topics: dict[str, tuple[list[tuple[str, str]], dict]],
-               start_us: int = 0) -> Path:
+               start_us: int = 0, params: dict[str, float] | None = None) -> Path:
     """``topics``: name -> (fields [(type, name)] with ``type`` like ``float[3]``, data
     {field: array (N,) or (N, k)}). The first field must be ``uint64_t timestamp``. Data messages
-    of all topics are interleaved in timestamp order."""
+    of all topics are interleaved in timestamp order. ``params``: float parameters ('P'
+    messages). A key ``"name#1"`` in ``topics`` is instance 1 of ``name`` (defined under
+    ``name``, which must come first)."""
     out = bytearray(MAGIC + bytes([1]) + struct.pack("<Q", start_us))
     out += _msg("B", bytes(16) + struct.pack("<QQQ", 0, 0, 0))
     key = b"char[7] sys_name"
     out += _msg("I", bytes([len(key)]) + key + b"slamnav")
+    for name, value in (params or {}).items():
+        k = f"float {name}".encode()
+        out += _msg("P", bytes([len(k)]) + k + struct.pack("<f", value))
     packers = {}
     for name, (fields, _) in topics.items():
         spec = "".join(f"{t} {n};" for t, n in fields)
-        out += _msg("F", f"{name}:{spec}".encode())
+        if "#" not in name:
+            out += _msg("F", f"{name}:{spec}".encode())
         fmt = "<"
         for t, _n in fields:
             base, _, cnt = t.partition("[")
@@ -43,7 +49,8 @@ def write_ulog(path: str | Path, topics: dict[str, tuple[list[tuple[str, str]], 
         packers[name] = struct.Struct(fmt)
     items = []
     for msg_id, (name, (fields, data)) in enumerate(topics.items()):
-        out += _msg("A", struct.pack("<BH", 0, msg_id) + name.encode())
+        base, _, inst = name.partition("#")
+        out += _msg("A", struct.pack("<BH", int(inst or 0), msg_id) + base.encode())
         n = len(data["timestamp"])
         for i in range(n):
             vals = []

@@ -5,7 +5,7 @@
 - ``MAG``: ``MagX, MagY, MagZ`` milligauss, body FRD, ArduPilot's offsets applied -> gauss.
 - ``ARSP``: ``Airspeed`` is ArduPilot's equivalent airspeed; the true airspeed is
   ``EAS * sqrt(rho0 / rho)`` with the air density ``rho = p / (R T)`` from the barometer's static
-  pressure (``BARO.Press``, interpolated) and the pitot's air temperature (``ARSP.Temp`` degC);
+  pressure (``BARO.Press``, interpolated, held at the ends) and the pitot's air temperature (``ARSP.Temp`` degC);
   without ``BARO.Press`` the equivalent airspeed is used as it is (logged).
 - onboard: position from ``POS`` (``Lat, Lng`` deg, ``Alt`` m MSL), else the EKF origin ``ORGN``
   plus ``XKF1`` ``PN, PE, PD``; attitude ``Roll, Pitch, Yaw`` (deg, ZYX) of ``XKF1`` (EKF3), else
@@ -95,8 +95,10 @@ def read_dataflash_airspeed(path: str | Path, opts=None) -> SensorStream:
         _refuse(np.abs(np.nan_to_num(eas)) > MAX_SPEED_MPS,
                 f"ARSP airspeed beyond {MAX_SPEED_MPS:g} m/s", path)
         baro = msgs.get("BARO", {})
-        if "Press" in baro and "TimeUS" in baro and "Temp" in d:
-            p = interp_rows(baro["TimeUS"], baro["Press"][:, None], d["TimeUS"])[:, 0]
+        ok = np.isfinite(baro["Press"]) if "Press" in baro and "TimeUS" in baro else None
+        if ok is not None and ok.any() and "Temp" in d:
+            # static pressure changes slowly: held at the ends of the barometer's span
+            p = np.interp(d["TimeUS"], baro["TimeUS"][ok], baro["Press"][ok])
             tas = eas_to_tas(eas, p, d["Temp"])
         else:
             log.warning("%s: no BARO.Press (or ARSP.Temp): ARSP's equivalent airspeed is used as "
