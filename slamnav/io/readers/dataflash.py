@@ -55,7 +55,9 @@ def _parse(path: str, mtime_ns: int, size: int) -> dict:
     reader = None
     try:
         with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-            reader = DFReader.DFReader_binary(path, zero_time_base=True)
+            # held before __init__ runs, so that a parse failure still closes pymavlink's handle
+            reader = DFReader.DFReader_binary.__new__(DFReader.DFReader_binary)
+            reader.__init__(path, zero_time_base=True)
             while True:
                 m = reader.recv_match(type=list(TYPES))
                 if m is None:
@@ -71,14 +73,21 @@ def _parse(path: str, mtime_ns: int, size: int) -> dict:
                              + ("" if where is None else f" near byte {where}"),
                              path=path) from None
     finally:
-        if reader is not None:
-            with contextlib.suppress(Exception):
-                reader.close()
+        _close(reader)
     if sink.getvalue():
         log.warning("%s: pymavlink: %s", path, sink.getvalue().strip().splitlines()[0][:200])
     out = {t: _columns(r) for t, r in rows.items() if r}
     out["PARM"] = params
     return out
+
+
+def _close(reader) -> None:
+    """Close what a (possibly half-initialised) DFReader opened."""
+    for name in ("data_map", "filehandle"):
+        h = getattr(reader, name, None) if reader is not None else None
+        if h is not None:
+            with contextlib.suppress(Exception):
+                h.close()
 
 
 def _columns(rows: list[dict]) -> dict:
