@@ -23,6 +23,9 @@ from .errors import SlamnavError
 DATA_PACKAGE = "slamnav.datasets"
 #: the walk log shipped with slamnav (BSD-3, ``datasets/real/rtklib_walk_0827/README.md``)
 WALK_LOG = "real/rtklib_walk_0827"
+#: three real PX4-written ULog files with a manifest each (BSD-3,
+#: ``datasets/real/px4_ulog_samples/README.md``; docs/autopilot_logs.md)
+PX4_SAMPLES = "real/px4_ulog_samples"
 
 
 def _source_tree_datasets() -> Path | None:
@@ -64,3 +67,9 @@ def scenario_names() -> list[str]:
 def walk_manifest() -> Path:
     """The manifest of the shipped real walk log."""
     return shipped_path(WALK_LOG) / "flight.toml"
+
+
+def px4_sample_manifest(name: str) -> Path:
+    """The manifest of a shipped PX4 sample: ``"px4_events"``, ``"logging_tagged_and_default_params"``
+    or ``"log_small"``."""
+    return shipped_path(PX4_SAMPLES) / f"{name}.toml"

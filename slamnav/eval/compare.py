@@ -65,10 +65,15 @@ class EvalReport:
     plots: list[Path]
     out_dir: Path | None
     log: FlightLog | None = None
+    #: the onboard estimate scored against the truth (a column of the table), where both exist
+    onboard_metrics: dict | None = None
 
     @property
     def metrics(self) -> dict[str, dict]:
-        return {r.label: r.metrics for r in self.runs}
+        out = {r.label: r.metrics for r in self.runs}
+        if self.onboard_metrics is not None:
+            out[ONBOARD_LABEL] = self.onboard_metrics
+        return out
 
 
 def _read_json(path: Path) -> dict:
@@ -145,7 +150,7 @@ def evaluate_run_dirs(run_dirs: list[Path], out_dir: Path | None = None,
     write_text_atomic(out_dir / "metrics_all.json",
                       json.dumps(_json_safe(table), indent=2) + "\n")
     return EvalReport(runs=runs, table_text=txt, table_markdown=md, plots=plots, out_dir=out_dir,
-                      log=main_log)
+                      log=main_log, onboard_metrics=ob)
 
 
 def _json_safe(v):

@@ -17,6 +17,9 @@ PLOTS = "plots"
 EVENTS = "events"
 
 TRUTH = "truth"
+#: the autopilot's own estimate (FlightLog.onboard), overlaid; a run's differences from it are
+#: the error series of ``<run>_minus_onboard``
+ONBOARD = "onboard"
 
 
 def traj(name: str) -> str:

@@ -3,7 +3,8 @@
 Content (entity paths in :mod:`.paths`, described in ``docs/rerun.md``): the truth and every
 estimate (and their extra trajectories) as paths and moving vehicle poses in a local ENU frame;
 GNSS fixes with outages and rejected fixes marked; true and estimated landmarks with 3σ
-covariance ellipsoids and the observation rays; errors versus truth with ±3σ; NEES; every
+covariance ellipsoids and the observation rays; errors versus truth with ±3σ; NEES; the
+autopilot's onboard estimate overlaid (``onboard``) and each run minus it; every
 diagnostic series of each run; IMU biases; GeoPoints / GeoLineStrings for the map view; events.
 
 Rejected GNSS fixes are taken from a diagnostic series whose name contains ``gnss`` and whose
@@ -252,11 +253,23 @@ def _os_reason(folder: Path) -> str:
     return f"{st.f_bavail * st.f_frsize / 1e6:.1f} MB free there"
 
 
+def _log_vs_onboard(rec, log: FlightLog, name: str, tr: Trajectory, k: int) -> None:
+    """The run minus the autopilot's onboard estimate, as error series."""
+    if log.onboard is None:
+        return
+    from ..eval.onboard import vs_onboard
+    err = vs_onboard(tr, log.onboard)
+    if err is not None:
+        series.log_errors(rec, f"{name}_minus_{P.ONBOARD}", err, k)
+
+
 def _log_all(rec, log: FlightLog, results: Mapping, origin, outages) -> None:
     rec.log(P.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     axis = _axis_length(log, origin)
     if log.truth is not None:
         scene.log_trajectory(rec, P.TRUTH, log.truth, origin, 0, axis)
+    if log.onboard is not None and len(log.onboard):
+        scene.log_trajectory(rec, P.ONBOARD, log.onboard, origin, len(results) + 1, axis)
     scene.log_gnss(rec, log, origin, outages, rejected_gnss_mask(log, results))
     if log.gnss is not None:
         series.log_gnss_availability(rec, log.gnss.t, outages, log.t_span)
@@ -275,6 +288,7 @@ def _log_all(rec, log: FlightLog, results: Mapping, origin, outages) -> None:
                 series.log_errors(rec, tn, err, k + j)
                 if tn == name:
                     series.log_nees(rec, tn, err, tr, k)
+        _log_vs_onboard(rec, log, name, r.trajectory, k)
         series.log_biases(rec, name, r.trajectory, k, log.imu_errors_truth)
         series.log_diagnostics(rec, name, r.diagnostics, k)
         if r.landmark_map is not None:
