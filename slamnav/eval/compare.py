@@ -127,9 +127,10 @@ def evaluate_run_dirs(run_dirs: list[Path], out_dir: Path | None = None,
                 logs[lp] = _load_log(lp)
             log = logs[lp]
             if log.truth is None and log.onboard is None:
-                raise SlamnavError(f"{d}: its log {lp} has neither truth nor an onboard "
-                                   "estimate; only simulated logs, manifests with a [truth] "
-                                   "section, or autopilot logs can be evaluated")
+                raise SlamnavError(f"{d}: its log {lp} has no truth (and no onboard "
+                                   "estimate); only simulated logs, manifests with a [truth] "
+                                   "section, or autopilot logs with an onboard estimate can be "
+                                   "evaluated")
             res = (results or {}).get(str(run.get("estimator")))
             runs.append(_evaluate_one(d, run, log, labels, res))
             task.advance(1)

@@ -18,6 +18,9 @@ Time system: ULog stamps are microseconds since boot. When the GPS topic logs ``
 the boot clock is tied to UTC by the median of ``time_utc_usec - timestamp`` over the valid fixes
 (receiver latency, a few tens of ms, is not corrected) and everything is put on GPS seconds
 (leap seconds added). Without it the streams stay on that log's boot clock.
+
+The aircraft sensors of the same log: :mod:`.ulog_sensors`; EKF2's estimate and the SITL ground
+truth: :mod:`.ulog_nav`; which streams a file holds: :mod:`.ulog_available`.
 """
 
 from __future__ import annotations
