@@ -8,7 +8,7 @@ from slamnav.errors import LogFormatError
 from slamnav.frames import quat_to_euler
 from slamnav.io.manifest import load_manifest
 from slamnav.io.readers import READERS
-from slamnav.io.readers.dataflash_sensors import eas_to_tas
+from slamnav.io.readers.atmosphere import eas_to_tas
 
 import dataflash_data as D
 from dataflash_writer import write_dataflash

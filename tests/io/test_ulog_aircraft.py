@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from slamnav.errors import LogFormatError
+from slamnav.io.readers.atmosphere import pressure_altitude_m
 from slamnav.io.readers.ulog import read_ulog_imu
 from slamnav.io.readers.ulog_available import available_ulog
 from slamnav.io.readers.ulog_nav import read_ulog_ground_truth, read_ulog_onboard
-from slamnav.io.readers.ulog_sensors import (pressure_altitude_m, read_ulog_airspeed,
-                                             read_ulog_baro, read_ulog_mag)
+from slamnav.io.readers.ulog_sensors import read_ulog_airspeed, read_ulog_baro, read_ulog_mag
 
 import ulog_aircraft_data as A
 from test_ulog import BOOT0_US, LAT0, LON0, _imu

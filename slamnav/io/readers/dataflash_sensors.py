@@ -29,14 +29,12 @@ from ...geo import ned_offset_to_lla
 from .assembly import interp_rows, sensor_stream, slerp_rows
 from .dataflash import df_clock, messages_of, need
 from .streams import MAX_HEIGHT_M, MAX_SPEED_MPS, NavStream, SensorStream, monotonic
-from .ulog_sensors import ISA_R_J_PER_KG_K, MAX_MAG_GAUSS
+from .atmosphere import eas_to_tas
+from .ulog_sensors import MAX_MAG_GAUSS
 
 log = logging.getLogger(__name__)
 
-#: sea-level density of the International Standard Atmosphere (kg/m^3)
-ISA_RHO0 = 1.225
 _MG_TO_GAUSS = 1e-3
-_C_TO_K = 273.15
 
 
 def _param(msgs: dict, stem: str) -> float | None:
@@ -78,12 +76,6 @@ def read_dataflash_mag(path: str | Path, opts=None) -> SensorStream:
         _refuse(np.linalg.norm(np.nan_to_num(b), axis=1) > MAX_MAG_GAUSS,
                 f"MAG field beyond {MAX_MAG_GAUSS:g} gauss", path)
         return _sensor("mag", path, msgs, "MAG", d, b, "MAG_M_NSE", axes="frd")
-
-
-def eas_to_tas(eas_mps: np.ndarray, p_pa: np.ndarray, temp_c: np.ndarray) -> np.ndarray:
-    """True airspeed from equivalent airspeed and the air's static pressure and temperature."""
-    rho = np.asarray(p_pa, float) / (ISA_R_J_PER_KG_K * (np.asarray(temp_c, float) + _C_TO_K))
-    return np.asarray(eas_mps, float) * np.sqrt(ISA_RHO0 / rho)
 
 
 def read_dataflash_airspeed(path: str | Path, opts=None) -> SensorStream:

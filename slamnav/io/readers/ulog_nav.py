@@ -32,7 +32,7 @@ from ...geo import ned_offset_to_lla
 from .assembly import interp_rows, slerp_rows
 from .streams import NavStream, monotonic
 from .ulog import first_field, to_clock, topics_of
-from .ulog_sensors import _present, _stamps
+from .ulog_sensors import present_topic, sample_stamps
 
 log = logging.getLogger(__name__)
 
@@ -77,35 +77,35 @@ def _local_position(d: dict) -> tuple[np.ndarray, np.ndarray, bool]:
 
 def _position(topics: dict, names: tuple[str, str], path) -> tuple[np.ndarray, np.ndarray, bool, str]:
     glob, local = names
-    g = _present(topics, (glob,))
+    g = present_topic(topics, (glob,))
     try:
         if g is not None and "lat" in g[1]:
             lla_deg, known = _global_position(g[1])
-            return _stamps(g[1]), lla_deg, known, glob
-        lp = _present(topics, (local,))
+            return sample_stamps(g[1]), lla_deg, known, glob
+        lp = present_topic(topics, (local,))
         if lp is not None:
             lla_deg, ok, known = _local_position(lp[1])
-            return _stamps(lp[1])[ok], lla_deg, known, local
+            return sample_stamps(lp[1])[ok], lla_deg, known, local
     except KeyError as e:
         raise LogFormatError(f"{glob}/{local} lack the fields {e}", path=path) from None
     raise LogFormatError(f"no {glob} or {local} in the log", path=path)
 
 
 def _velocity(topics: dict, local: str, t_us: np.ndarray) -> np.ndarray:
-    lp = _present(topics, (local,))
+    lp = present_topic(topics, (local,))
     if lp is None or not all(k in lp[1] for k in ("vx", "vy", "vz")):
         return np.full((t_us.size, 3), np.nan)
     d = lp[1]
     v = np.column_stack([d[k].astype(float) for k in ("vx", "vy", "vz")])
-    return interp_rows(_stamps(d), v, t_us)
+    return interp_rows(sample_stamps(d), v, t_us)
 
 
 def _attitude(topics: dict, name: str, t_us: np.ndarray) -> np.ndarray:
-    a = _present(topics, (name,))
+    a = present_topic(topics, (name,))
     if a is None or not all(f"q[{i}]" in a[1] for i in range(4)):
         return np.full((t_us.size, 4), np.nan)
     q = np.column_stack([a[1][f"q[{i}]"].astype(float) for i in range(4)])
-    return slerp_rows(_stamps(a[1]), q, t_us)
+    return slerp_rows(sample_stamps(a[1]), q, t_us)
 
 
 def _nav(path: Path, names: tuple[str, str, str], label: str) -> NavStream:

@@ -2,7 +2,7 @@
 
 - Barometer: ``vehicle_air_data.baro_alt_meter`` (m above mean sea level by the ISA with PX4's
   QNH), else ``sensor_baro.pressure`` (Pa) turned into ISA pressure altitude
-  (:func:`pressure_altitude_m`, standard sea-level pressure).
+  (:func:`.atmosphere.pressure_altitude_m`, standard sea-level pressure).
 - Magnetometer: ``vehicle_magnetometer.magnetometer_ga[3]`` (calibrated, gauss, body FRD), else
   ``sensor_mag`` ``x, y, z`` (gauss, rotated to the board's FRD by PX4's driver but without the
   hard/soft-iron calibration: logged as a warning).
@@ -25,6 +25,7 @@ import numpy as np
 
 from ...errors import LogFormatError
 from .assembly import sensor_stream
+from .atmosphere import pressure_altitude_m
 from .streams import MAX_HEIGHT_M, MAX_SPEED_MPS, SensorStream
 from .ulog import first_field, log_params, to_clock, topics_of
 
@@ -36,28 +37,16 @@ AIRSPEED_TOPICS = ("airspeed_validated", "airspeed")
 #: a field beyond this is garbage, not the Earth's (0.25 .. 0.65 G)
 MAX_MAG_GAUSS = 100.0
 
-# International Standard Atmosphere, troposphere (ISO 2533 / ICAO Doc 7488)
-ISA_P0_PA = 101325.0
-ISA_T0_K = 288.15
-ISA_LAPSE_K_PER_M = 0.0065
-ISA_R_J_PER_KG_K = 287.05287
-ISA_G0 = 9.80665
-
-
-def pressure_altitude_m(p_pa: np.ndarray) -> np.ndarray:
-    """ISA pressure altitude (m) of a static pressure (Pa), troposphere formula."""
-    expo = ISA_R_J_PER_KG_K * ISA_LAPSE_K_PER_M / ISA_G0
-    return ISA_T0_K / ISA_LAPSE_K_PER_M * (1.0 - (np.asarray(p_pa, float) / ISA_P0_PA) ** expo)
-
-
-def _present(topics: dict, names: tuple[str, ...]) -> tuple[str, dict] | None:
+def present_topic(topics: dict, names: tuple[str, ...]) -> tuple[str, dict] | None:
+    """The first of ``names`` with at least one message, as (name, fields)."""
     for n in names:
         if n in topics and topics[n].get("timestamp", np.zeros(0)).size:
             return n, topics[n]
     return None
 
 
-def _stamps(d: dict) -> np.ndarray:
+def sample_stamps(d: dict) -> np.ndarray:
+    """``timestamp_sample`` where logged and non-zero throughout, else ``timestamp`` (us)."""
     ts = first_field(d, "timestamp_sample")
     if ts is None or not (ts > 0).all():
         ts = d["timestamp"]
@@ -78,7 +67,7 @@ def _stream(kind: str, path: Path, topics: dict, topic: str, ts: np.ndarray, val
 
 
 def _require(topics: dict, names: tuple[str, ...], what: str, path) -> tuple[str, dict]:
-    got = _present(topics, names)
+    got = present_topic(topics, names)
     if got is None:
         raise LogFormatError(f"no {what} topic ({' or '.join(names)}) in the log", path=path)
     return got
@@ -97,7 +86,7 @@ def read_ulog_baro(path: str | Path, opts=None) -> SensorStream:
             raise LogFormatError(f"{name}: barometric height beyond {MAX_HEIGHT_M:g} m: not a "
                                  f"plausible value (message {int(np.argmax(np.abs(h) > MAX_HEIGHT_M))})",
                                  path=path)
-        return _stream("baro", path, topics, name, _stamps(d), h,
+        return _stream("baro", path, topics, name, sample_stamps(d), h,
                        log_params(path).get("EKF2_BARO_NOISE"))
 
 
@@ -116,7 +105,7 @@ def read_ulog_mag(path: str | Path, opts=None) -> SensorStream:
         if name == "sensor_mag":
             log.warning("%s: no vehicle_magnetometer: the raw sensor_mag is used, without the "
                         "autopilot's hard/soft-iron calibration", path)
-        return _stream("mag", path, topics, name, _stamps(d), b,
+        return _stream("mag", path, topics, name, sample_stamps(d), b,
                        log_params(path).get("EKF2_MAG_NOISE"), axes="frd")
 
 
@@ -140,7 +129,7 @@ def read_ulog_airspeed(path: str | Path, opts=None) -> SensorStream:
         name, d = _require(topics, AIRSPEED_TOPICS, "airspeed", path)
         if name == "airspeed_validated":
             rows = _validated_rows(d)
-            if not rows.any() and _present(topics, ("airspeed",)) is not None:
+            if not rows.any() and present_topic(topics, ("airspeed",)) is not None:
                 log.info("%s: airspeed_validated has no sensor measurement: airspeed used", path)
                 name, d, rows = "airspeed", topics["airspeed"], None
             if rows is not None:
@@ -149,5 +138,5 @@ def read_ulog_airspeed(path: str | Path, opts=None) -> SensorStream:
         if (np.abs(np.nan_to_num(tas)) > MAX_SPEED_MPS).any():
             raise LogFormatError(f"{name}: airspeed beyond {MAX_SPEED_MPS:g} m/s: not a plausible "
                                  "value", path=path)
-        return _stream("airspeed", path, topics, name, _stamps(d), tas,
+        return _stream("airspeed", path, topics, name, sample_stamps(d), tas,
                        log_params(path).get("EKF2_EAS_NOISE"))
