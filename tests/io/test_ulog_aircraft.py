@@ -86,6 +86,20 @@ def test_onboard_position_velocity_attitude(tmp_path):
     assert o.clock == read_ulog_imu(p).clock
 
 
+def test_onboard_skips_repeated_attitude_and_velocity_stamps(tmp_path):
+    topics = A.full_log()
+    att = topics["vehicle_attitude"][1]
+    lp = topics["vehicle_local_position"][1]
+    for d in (att, lp):  # a logger artefact: one stamp repeated (its sample is skipped)
+        d["timestamp_sample"] = d["timestamp_sample"].copy()
+        d["timestamp_sample"][7] = d["timestamp_sample"][6]
+    o = read_ulog_onboard(write_ulog(tmp_path / "dup.ulg", topics))
+    tg = A._stamps(30, 100_000, 200_000)
+    assert len(o) == 30 and np.isfinite(o.q_nb).all() and np.isfinite(o.vel_n).all()
+    np.testing.assert_allclose(np.abs(np.sum(o.q_nb * A.yaw_quat(tg), axis=1)), 1.0, atol=1e-6)
+    np.testing.assert_allclose(o.vel_n[:, 0], A.V0[0] + A.A_N * A.tt(tg), atol=1e-5)
+
+
 def test_onboard_from_local_position_and_ground_truth_without_height(tmp_path, caplog):
     p = _log(tmp_path, "local.ulg", with_global=False)
     o = read_ulog_onboard(p)

@@ -41,22 +41,30 @@ def sensor_stream(kind: str, path: Path, topic: str, ts_us: np.ndarray, values: 
 
 
 def _usable(ts_us: np.ndarray, ok: np.ndarray) -> np.ndarray | None:
-    ts = ts_us[ok]
-    return ts if ts.size >= 2 and (np.diff(ts) > 0).all() else None
+    """Rows of the valid source samples on strictly increasing stamps (a repeated or
+    backward stamp is skipped), or None when fewer than two remain."""
+    idx = np.flatnonzero(ok)
+    if idx.size < 2:
+        return None
+    ts = ts_us[idx]
+    keep = np.concatenate([[True], ts[1:] > np.maximum.accumulate(ts)[:-1]])
+    idx = idx[keep]
+    return idx if idx.size >= 2 else None
 
 
 def interp_rows(ts_src_us: np.ndarray, values: np.ndarray, ts_us: np.ndarray) -> np.ndarray:
     """``values`` (N, k) at ``ts_src_us`` linearly interpolated onto ``ts_us``: NaN outside the
-    span of the finite source rows (or where fewer than two are usable)."""
+    span of the finite source rows (or where fewer than two are usable); a source row whose
+    stamp repeats or goes back is skipped."""
     values = np.asarray(values, float)
     out = np.full((ts_us.size, values.shape[1]), np.nan)
-    ok = np.isfinite(values).all(axis=1)
-    ts = _usable(ts_src_us, ok)
-    if ts is None:
+    rows = _usable(ts_src_us, np.isfinite(values).all(axis=1))
+    if rows is None:
         return out
+    ts = ts_src_us[rows]
     inside = (ts_us >= ts[0]) & (ts_us <= ts[-1])
     for i in range(values.shape[1]):
-        out[inside, i] = np.interp(ts_us[inside], ts, values[ok, i])
+        out[inside, i] = np.interp(ts_us[inside], ts, values[rows, i])
     return out
 
 
@@ -68,10 +76,11 @@ def slerp_rows(ts_src_us: np.ndarray, q_wxyz: np.ndarray, ts_us: np.ndarray) -> 
     q_wxyz = np.asarray(q_wxyz, float)
     out = np.full((ts_us.size, 4), np.nan)
     ok = np.isfinite(q_wxyz).all(axis=1) & (np.linalg.norm(np.nan_to_num(q_wxyz), axis=1) > 0.5)
-    ts = _usable(ts_src_us, ok)
-    if ts is None:
+    rows = _usable(ts_src_us, ok)
+    if rows is None:
         return out
+    ts = ts_src_us[rows]
     inside = (ts_us >= ts[0]) & (ts_us <= ts[-1])
-    slerp = Slerp(ts.astype(float), Rotation.from_quat(q_wxyz[ok][:, [1, 2, 3, 0]]))
+    slerp = Slerp(ts.astype(float), Rotation.from_quat(q_wxyz[rows][:, [1, 2, 3, 0]]))
     out[inside] = slerp(ts_us[inside].astype(float)).as_quat()[:, [3, 0, 1, 2]]
     return out
