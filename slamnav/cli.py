@@ -293,6 +293,45 @@ def montecarlo(scenario: str = typer.Argument(...),
         _fail("interrupted: finished runs are kept", EXIT_INTERRUPTED)
 
 
+@app.command()
+@_user_errors
+def replay(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate folder) or dataset manifest (.toml)."),
+           to: str = typer.Option(..., "--to", help="Where to send: udp://HOST:PORT, tcp://HOST:PORT, serial:DEV[:BAUD]."),
+           speed: float = typer.Option(1.0, "--speed", help="Times real time."),
+           drop: float = typer.Option(0.0, "--drop", help="Probability that a packet is not sent."),
+           reorder: float = typer.Option(0.0, "--reorder", help="Probability that a packet is swapped with the next."),
+           seed: int = typer.Option(0, "--seed", help="Seed of the loss/reorder generator."),
+           gnss_message: str = typer.Option("GPS_INPUT", "--gnss-message", help="GPS_INPUT | GPS_RAW_INT")):
+    """Send a log as MAVLink (HIGHRES_IMU + GPS_INPUT), paced on its own clock (docs/live.md)."""
+    from .live.replay import ReplayOptions, replay as replay_log
+    from .pipeline import load_log, resolve_log_path
+    opts = ReplayOptions(speed, drop, reorder, seed, gnss_message)
+    s = replay_log(load_log(resolve_log_path(log)), to, opts)
+    typer.echo(f"replay: {s.sent} packets sent, {s.dropped} dropped, {s.reordered} reordered, "
+               f"t {s.t_span_s[0]:.3f}..{s.t_span_s[1]:.3f} s in {s.wall_s:.2f} s wall")
+
+
+@app.command()
+@_user_errors
+def live(manifest: Path = typer.Argument(..., help="Live manifest (.toml) with a [source] table."),
+         estimator: str = typer.Option("ekf", "--estimator", "-e", help="ekf"),
+         out: Path = typer.Option(..., "--out", help="Output folder (live.csv while running)."),
+         config: Optional[Path] = typer.Option(None, "--config", help="Configuration TOML (see dump-config)."),
+         rerun: Optional[Path] = typer.Option(None, "--rerun", help="Also write a rerun recording (.rrd)."),
+         rerun_serve: bool = typer.Option(False, "--rerun-serve", help="Serve the live recording to a rerun viewer."),
+         publish: Optional[str] = typer.Option(None, "--publish", help="Send the estimate as MAVLink to udp://HOST:PORT.")):
+    """Run an estimator on a live stream until its end, Ctrl-C or SIGTERM (docs/live.md)."""
+    from .live.manifest import load_live_manifest
+    from .live.runner import LiveOptions, run_live
+    if rerun is not None and rerun_serve:
+        raise SlamnavError("give --rerun FILE.rrd or --rerun-serve, not both")
+    s = run_live(load_live_manifest(manifest), _config(config), out,
+                 LiveOptions(estimator, publish, rerun, rerun_serve))
+    lat = s.record.get("update_latency") or {}
+    typer.echo(f"live {estimator}: stopped by {s.stopped_by}; {s.rows} rows; update latency p95 "
+               f"{lat.get('p95_s', float('nan')) * 1e3:.1f} ms; outputs in {s.out_dir}")
+
+
 def main() -> None:
     """The ``slamnav`` entry point. It ends the process with ``os._exit`` once the other threads
     have finished, the atexit handlers have run and stdio is flushed: the interpreter's own

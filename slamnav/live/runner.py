@@ -1,0 +1,186 @@
+"""``slamnav live MANIFEST --estimator ekf --out DIR``: source -> reorder buffer -> estimator ->
+``DIR/live.csv`` (+ ``--publish``, + the live rerun logger), until the end of the stream
+(``idle_timeout_s`` without a message), SIGINT or SIGTERM; then ``trajectory.csv`` and
+``run.json`` are written through the run-folder life cycle (:mod:`slamnav.io.run_dir`)."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator
+
+from ..config import SlamnavConfig
+from ..errors import ConfigError
+from ..io.run_dir import RunFolder, commit_run_folder, discard_run_folder, open_run_folder, output_errors
+from ..runwarnings import collect_warnings, merge_warnings
+from .ekf_live import LiveEkf, warm_up
+from .live_csv import LiveCsv
+from .manifest import LiveSetup
+from .record import LiveStats, live_record
+from .reorder import ReorderBuffer, StreamCounters
+from .samples import GNSS, Arrival
+from .source import mavlink_arrivals, open_connection, threaded
+
+log = logging.getLogger(__name__)
+
+LIVE_CSV = "live.csv"
+ESTIMATORS = ("ekf",)
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    estimator: str = "ekf"
+    publish_url: str | None = None
+    rerun_path: Path | None = None
+    rerun_serve: bool = False
+
+
+@dataclass(frozen=True)
+class LiveSummary:
+    out_dir: Path
+    stopped_by: str
+    rows: int
+    record: dict = field(default_factory=dict)
+
+
+class _Stop:
+    """SIGINT / SIGTERM end the run cleanly (the loop checks ``flag`` between messages)."""
+
+    def __init__(self):
+        self.why: str | None = None
+
+    def __call__(self) -> bool:
+        return self.why is not None
+
+    def handler(self, signum, frame):
+        self.why = signal.Signals(signum).name
+
+
+@contextmanager
+def _signals(stop: _Stop) -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, stop.handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def run_live(setup: LiveSetup, config: SlamnavConfig, out: str | Path,
+             opts: LiveOptions = LiveOptions()) -> LiveSummary:
+    if opts.estimator not in ESTIMATORS:
+        raise ConfigError(f"live estimator {opts.estimator!r} is not available; choose one of: "
+                          f"{', '.join(ESTIMATORS)}")
+    rf = open_run_folder(out, opts.rerun_path)
+    try:
+        with collect_warnings() as logged:
+            summary = _run(setup, config, rf, opts, logged)
+    except BaseException:
+        discard_run_folder(rf)
+        raise
+    return summary
+
+
+def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptions,
+         logged) -> LiveSummary:
+    counters, stop, stats = StreamCounters(), _Stop(), LiveStats()
+    ekf = LiveEkf(config, setup.meta)
+    buf = ReorderBuffer(setup.source.reorder_window_s, counters)
+    warm_up(config, setup.meta)
+    conn = open_connection(setup.source.url)
+    with output_errors(rf.out):  # live.csv appears once the source is open
+        rf.out.mkdir(parents=True, exist_ok=True)
+        csv = LiveCsv(rf.out / LIVE_CSV, _sig_cols(ekf), config.output.rate_hz, opts.estimator)
+    sinks = _Sinks(csv, opts, config)
+    wall0 = time.monotonic()
+    try:
+        with _signals(stop):
+            for arr in threaded(mavlink_arrivals(
+                    conn, setup.scale, counters, idle_timeout_s=setup.source.idle_timeout_s,
+                    start_timeout_s=setup.source.start_timeout_s, stop=stop)):
+                if arr is not None:
+                    for a in buf.push(arr):
+                        _process(a, ekf, sinks, stats)
+                sinks.tick(stats, ekf)
+            for a in buf.flush():  # the end: their wait for a newer sample is no latency
+                _process(a, ekf, sinks, None)
+            sinks.rows(ekf.finish())
+    finally:
+        conn.close()
+        sinks.close()
+    wall = time.monotonic() - wall0
+    with output_errors(rf.out):
+        csv.copy_to(rf.staging / "trajectory.csv")
+        rec = live_record(setup, config, ekf, counters, stats, csv, wall,
+                          stop.why or "end of stream",
+                          merge_warnings((), logged, [], []), opts.estimator)
+        from ..pipeline import write_json
+        write_json(rf.staging / "run.json", rec)
+    commit_run_folder(rf)
+    return LiveSummary(rf.out, rec["stopped_by"], csv.n_rows, rec)
+
+
+def _process(a: Arrival, ekf: LiveEkf, sinks: "_Sinks", stats: LiveStats | None) -> None:
+    rows = ekf.push(a.sample)
+    now = time.monotonic()
+    if a.sample.kind == GNSS and ekf.aligned:
+        sinks.estimate(a.sample.t, ekf)
+        if stats is not None:
+            stats.latency(now - a.arrival_s)
+    if stats is not None:
+        stats.backlog(now, now - a.arrival_s)
+    sinks.rows(rows)
+
+
+def _sig_cols(ekf: LiveEkf) -> dict[str, slice]:
+    """Where the bias sigmas sit in the stepper's sigma vector (navigation first, 9)."""
+    out, k = {}, 9
+    for b in ("gyro_bias", "accel_bias"):
+        if ekf.layout.has(b):
+            out[b] = slice(k, k + 3)
+            k += 3
+    return out
+
+
+class _Sinks:
+    """Where the estimate goes: live.csv, the publisher, the live recording."""
+
+    def __init__(self, csv: LiveCsv, opts: LiveOptions, config: SlamnavConfig):
+        self.csv = csv
+        self.pub = None
+        if opts.publish_url:
+            from .publish import Publisher
+            self.pub = Publisher(opts.publish_url)
+        self.viz = None
+        if opts.rerun_path is not None or opts.rerun_serve:
+            from ..viz.live import LiveRecording
+            self.viz = LiveRecording(opts.rerun_path, serve=opts.rerun_serve)
+
+    def rows(self, rows) -> None:
+        self.csv.add(rows)
+        if self.viz is not None and rows:
+            self.viz.rows(rows)
+
+    def estimate(self, t: float, ekf: LiveEkf) -> None:
+        if self.pub is not None:
+            self.pub.send(t, ekf.st.nav)
+
+    def tick(self, stats: LiveStats, ekf: LiveEkf) -> None:
+        self.csv.flush_if_due()
+        if self.viz is not None:
+            self.viz.tick(stats)
+
+    def close(self) -> None:
+        self.csv.close()
+        if self.pub is not None:
+            self.pub.close()
+        if self.viz is not None:
+            self.viz.close()

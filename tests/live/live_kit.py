@@ -1,0 +1,122 @@
+"""Shared helpers of the live tests: a short simulated paper_uav flight, free loopback ports,
+a ``slamnav live`` process, and the comparisons."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from slamnav import geo, sim
+from slamnav.frames import attitude_error_n, quat_to_dcm
+from slamnav.io.native import write_flightlog
+from slamnav.io.trajectory_csv import read_trajectory_csv
+from slamnav.types import GnssFixes
+
+REPO = Path(__file__).resolve().parents[2]
+DURATION_S = 30.0
+
+
+def simulated_log(duration_s: float = DURATION_S, seed: int = 5):
+    """paper_uav, with the GNSS 1-sigmas a MAVLink GNSS message can carry (one horizontal
+    position sigma, one speed accuracy): the offline run then sees the data the live run gets
+    (up to the messages' float32 / degE7 quantisation)."""
+    sc = sim.load_scenario(sim.scenario_path("paper_uav"))
+    lg = sim.simulate(sc, seed=seed, duration_s=duration_s)
+    g = lg.gnss
+    ps = np.array(g.pos_sigma_n)
+    ps[:, 0:2] = ps[:, 0:2].max(axis=1, keepdims=True)
+    vs = np.repeat(np.max(g.vel_sigma_n, axis=1, keepdims=True), 3, axis=1)
+    return dataclasses.replace(lg, gnss=GnssFixes(g.t, g.lla, ps, g.vel_n, vs, g.quality))
+
+
+def write_native(log, folder: Path) -> Path:
+    return write_flightlog(log, folder / "flight.h5")
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def live_manifest(folder: Path, port: int, log, idle_s: float = 1.5) -> Path:
+    """A live manifest whose noise and lever arm are the simulated flight's."""
+    n = log.meta.imu_noise
+    la = [float(x) for x in log.meta.lever_arm_b]
+    text = f"""name = "bench"
+[source]
+url = "udp://127.0.0.1:{port}"
+format = "mavlink"
+idle_timeout_s = {idle_s}
+start_timeout_s = 60.0
+[imu]
+noise = {{ preset = "{n.preset}" }}
+[gnss]
+lever_arm_m = {la}
+"""
+    p = folder / "live.toml"
+    p.write_text(text)
+    return p
+
+
+def start_live(manifest: Path, out: Path, *extra: str) -> subprocess.Popen:
+    """``slamnav live`` in a process of its own, returned once its source is open (live.csv)."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.Popen([sys.executable, "-m", "slamnav", "-q", "live", str(manifest),
+                             "--estimator", "ekf", "--out", str(out), *extra], cwd=REPO, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not (out / "live.csv").exists():
+        if proc.poll() is not None or time.monotonic() - t0 > 120:
+            raise AssertionError(f"slamnav live did not start: {proc.communicate()}")
+        time.sleep(0.05)
+    return proc
+
+
+def finish(proc: subprocess.Popen, timeout: float = 120.0) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def interrupt(proc: subprocess.Popen) -> None:
+    proc.send_signal(signal.SIGINT)
+
+
+def run_json(out: Path) -> dict:
+    return json.loads((out / "run.json").read_text())
+
+
+def trajectory(path: Path):
+    return read_trajectory_csv(path)
+
+
+def matched(a, b):
+    """Rows of ``a`` and ``b`` at the same times."""
+    common, ia, ib = np.intersect1d(np.round(a.t, 6), np.round(b.t, 6), return_indices=True)
+    return a.select(ia), b.select(ib)
+
+
+def max_differences(a, b) -> tuple[float, float]:
+    """(max 3D position difference m, max attitude difference deg) over the common times."""
+    a, b = matched(a, b)
+    d = geo.lla_diff_to_ned(a.lla, b.lla)
+    dth = attitude_error_n(quat_to_dcm(a.q_nb), quat_to_dcm(b.q_nb))
+    return float(np.max(np.linalg.norm(d, axis=1))), float(np.degrees(np.max(np.linalg.norm(dth, axis=-1))))
+
+
+def horizontal_rmse(est, truth) -> float:
+    """Horizontal RMSE (m) of ``est`` against the truth interpolated at its times."""
+    lat = np.interp(est.t, truth.t, truth.lla[:, 0])
+    lon = np.interp(est.t, truth.t, truth.lla[:, 1])
+    h = np.interp(est.t, truth.t, truth.lla[:, 2])
+    d = geo.lla_diff_to_ned(est.lla, np.column_stack([lat, lon, h]))
+    return float(np.sqrt(np.mean(np.sum(d[:, :2] ** 2, axis=1))))

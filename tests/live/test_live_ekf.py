@@ -1,0 +1,116 @@
+"""The live EKF against the offline forward filter, through real loopback UDP sockets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slamnav.config import default_config
+from slamnav.ekf.estimator import make_estimator
+from slamnav.live.ekf_live import LiveEkf
+from slamnav.live.replay import ReplayOptions, log_samples, replay
+from slamnav.pipeline import run_log_to_dir
+
+from live_kit import (finish, free_udp_port, horizontal_rmse, interrupt, live_manifest,
+                      max_differences, run_json, simulated_log, start_live, trajectory)
+
+SPEED = 5.0
+
+
+@pytest.fixture(scope="module")
+def flight():
+    return simulated_log()
+
+
+@pytest.fixture(scope="module")
+def offline(flight, tmp_path_factory):
+    out = tmp_path_factory.mktemp("offline") / "run"
+    run_log_to_dir(flight, "ekf", out, default_config())
+    return trajectory(out / "trajectory.csv")
+
+
+def _live_run(flight, folder, opts: ReplayOptions, *extra):
+    folder.mkdir(parents=True, exist_ok=True)
+    port = free_udp_port()
+    out = folder / "live"
+    proc = start_live(live_manifest(folder, port, flight), out, *extra)
+    try:
+        s = replay(flight, f"udp://127.0.0.1:{port}", opts)
+        code, _, err = finish(proc)
+    finally:
+        proc.kill()
+    assert code == 0, err
+    return out, s
+
+
+def test_in_process_stepping_equals_run_forward(flight):
+    """Sample by sample, the stepper gives the offline forward pass (same float operations)."""
+    cfg = default_config()
+    ref = make_estimator("ekf").run(flight.without_truth(), cfg).trajectory
+    ekf = LiveEkf(cfg, flight.meta)
+    rows = []
+    for s in log_samples(flight):
+        rows += ekf.push(s)
+    rows += ekf.finish()
+    assert np.array_equal([r.t for r in rows], ref.t)
+    nav = np.array([r.nav for r in rows])
+    assert np.max(np.abs(nav[:, 0:2] - ref.lla[:, 0:2])) < 1e-14  # rad
+    assert np.max(np.abs(nav[:, 2] - ref.lla[:, 2])) < 1e-9
+    assert np.max(np.abs(nav[:, 6:10] - ref.q_nb)) < 1e-12
+    assert np.max(np.abs(np.array([r.par for r in rows])[:, 0:3] - ref.gyro_bias)) < 1e-15
+
+
+def test_replay_into_live_equals_offline(flight, offline, tmp_path):
+    out, s = _live_run(flight, tmp_path, ReplayOptions(speed=SPEED))
+    rec = run_json(out)
+    live = trajectory(out / "trajectory.csv")
+    assert rec["stopped_by"] == "end of stream"
+    assert rec["stream_counters"]["imu_received"] == len(flight.imu)
+    assert rec["stream_counters"]["gnss_received"] == len(flight.gnss)
+    assert len(live) == len(offline)
+    dp, dth = max_differences(live, offline)
+    assert dp < 0.5 and dth < 0.05, (dp, dth)
+    lat = rec["update_latency"]
+    assert lat["count"] > 0 and 0 < lat["median_s"] <= lat["p95_s"] <= lat["max_s"]
+    assert (out / "live.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+
+
+def test_loss_and_reordering_are_counted_and_tolerated(flight, tmp_path):
+    clean = horizontal_rmse(trajectory(_live_run(flight, tmp_path / "a",
+                                                 ReplayOptions(speed=SPEED))[0] / "trajectory.csv"),
+                            flight.truth)
+    out, s = _live_run(flight, tmp_path / "b", ReplayOptions(speed=SPEED, drop=0.05,
+                                                             reorder=0.01, seed=11))
+    rec = run_json(out)
+    c = rec["stream_counters"]
+    assert s.dropped > 0 and s.reordered > 0
+    assert c["imu_received"] + c["gnss_received"] == s.sent
+    assert c["reordered"] > 0 and c["imu_gaps"] > 0 and c["imu_samples_missing"] > 0
+    faulty = horizontal_rmse(trajectory(out / "trajectory.csv"), flight.truth)
+    assert faulty <= 1.5 * clean, (faulty, clean)
+
+
+def test_sigint_leaves_complete_outputs(flight, tmp_path):
+    port = free_udp_port()
+    out = tmp_path / "live"
+    proc = start_live(live_manifest(tmp_path, port, flight, idle_s=30.0), out)
+    try:
+        import threading
+        th = threading.Thread(target=replay, args=(flight, f"udp://127.0.0.1:{port}",
+                                                   ReplayOptions(speed=2.0)), daemon=True)
+        th.start()
+        th.join(timeout=9.0)  # the flight is 30 s: at 2x still running after 9 s
+        interrupt(proc)
+        code, _, err = finish(proc)
+    finally:
+        proc.kill()
+    assert code == 0, err
+    rec = run_json(out)
+    assert rec["stopped_by"] == "SIGINT"
+    tr = trajectory(out / "trajectory.csv")
+    assert 0 < len(tr) < len(flight.imu)
+    text = (out / "live.csv").read_text()
+    assert text.endswith("\n")
+    widths = {len(line.split(",")) for line in text.splitlines()}
+    assert len(widths) == 1
+    assert rec["trajectory_rows"] == len(tr)
