@@ -91,10 +91,10 @@ def decode(msg, scale: ImuScale = ImuScale()) -> Sample | None:
     3D fix)."""
     kind = msg.get_type()
     if kind == "HIGHRES_IMU":
-        return ImuSample(msg.time_usec * 1e-6, np.array([msg.xgyro, msg.ygyro, msg.zgyro], float),
+        return ImuSample(msg.time_usec / 1e6, np.array([msg.xgyro, msg.ygyro, msg.zgyro], float),
                          np.array([msg.xacc, msg.yacc, msg.zacc], float))
     if kind in ("SCALED_IMU", "RAW_IMU"):
-        t = msg.time_boot_ms * 1e-3 if kind == "SCALED_IMU" else msg.time_usec * 1e-6
+        t = msg.time_boot_ms / 1e3 if kind == "SCALED_IMU" else msg.time_usec / 1e6
         return ImuSample(t, np.array([msg.xgyro, msg.ygyro, msg.zgyro], float) * scale.gyro,
                          np.array([msg.xacc, msg.yacc, msg.zacc], float) * scale.accel)
     if kind == "GPS_INPUT":
@@ -118,7 +118,7 @@ def _decode_gps_input(msg) -> GnssSample | None:
     has_v = not (msg.ignore_flags & (8 | 16)) and msg.speed_accuracy > 0
     vel = np.array([msg.vn, msg.ve, msg.vd], float) if has_v else np.full(3, np.nan)
     vsig = np.full(3, float(msg.speed_accuracy)) if has_v else np.full(3, np.nan)
-    return GnssSample(msg.time_usec * 1e-6, np.array([lat, lon, float(msg.alt)]), vel,
+    return GnssSample(msg.time_usec / 1e6, np.array([lat, lon, float(msg.alt)]), vel,
                       np.array([h_sig, h_sig, v_sig], float), vsig, q)
 
 
@@ -138,7 +138,7 @@ def _decode_gps_raw(msg) -> GnssSample | None:
         vsig = np.array([vs, vs, UNKNOWN_VD_SIGMA_MPS])
     else:
         vel, vsig = np.full(3, np.nan), np.full(3, np.nan)
-    return GnssSample(msg.time_usec * 1e-6, np.array([lat, lon, h]), vel,
+    return GnssSample(msg.time_usec / 1e6, np.array([lat, lon, h]), vel,
                       np.array([h_sig, h_sig, v_sig], float), vsig, q)
 
 

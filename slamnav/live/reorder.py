@@ -4,8 +4,8 @@ A sample is held until a sample ``window_s`` later (on the stream's clock) has a
 packets swapped in transit come out in time order. Counted, never fatal
 (``StreamCounters``): duplicates (same kind, same time: dropped), late samples (older than
 one already released: dropped), reordered arrivals (put back in order), and gaps in the IMU
-stream (an interval longer than ``gap_factor`` times the running median... the nominal period
-given at construction).
+stream (an interval longer than ``gap_factor`` times the shortest interval seen, with the
+samples missing in it estimated from that period). A window of 0 releases every sample at once.
 """
 
 from __future__ import annotations
@@ -43,7 +43,6 @@ class ReorderBuffer:
         self._seq = itertools.count()
         self._keys: set = set()
         self._newest = -float("inf")
-        self._released = -float("inf")  # the last released (time, kind)
         self._released_key = (-float("inf"), -1)
         self._imu_t: float | None = None
         self._imu_dt: float | None = None
