@@ -326,7 +326,8 @@ def live(manifest: Path = typer.Argument(..., help="Live manifest (.toml) with a
     if rerun is not None and rerun_serve:
         raise SlamnavError("give --rerun FILE.rrd or --rerun-serve, not both")
     s = run_live(load_live_manifest(manifest), _config(config), out,
-                 LiveOptions(estimator, publish, rerun, rerun_serve))
+                 LiveOptions(estimator, publish, rerun, rerun_serve,
+                             announce=lambda m: typer.echo(m, err=True)))
     lat = s.record.get("update_latency") or {}
     typer.echo(f"live {estimator}: stopped by {s.stopped_by}; {s.rows} rows; update latency p95 "
                f"{lat.get('p95_s', float('nan')) * 1e3:.1f} ms; outputs in {s.out_dir}")

@@ -72,15 +72,18 @@ class LiveCsv:
             self._gi += 1
         return True
 
-    def flush_if_due(self) -> None:
+    def flush_if_due(self) -> Trajectory | None:
         if time.monotonic() - self._flushed >= FLUSH_INTERVAL_S:
-            self.flush()
+            return self.flush()
+        return None
 
-    def flush(self) -> None:
+    def flush(self) -> Trajectory | None:
+        """Append the rows held; returns them (None: there were none)."""
         self._flushed = time.monotonic()
         if not self._rows:
-            return
-        cols, data = trajectory_table(rows_trajectory(self._rows, self.sig_cols, self.label))
+            return None
+        tr = rows_trajectory(self._rows, self.sig_cols, self.label)
+        cols, data = trajectory_table(tr)
         body = bytes(_csv_bytes(_table(cols, data)))
         if not self._header:
             body = (",".join(cols) + "\n").encode() + body
@@ -88,14 +91,17 @@ class LiveCsv:
         os.write(self._fd, body)  # one write of whole lines (O_APPEND)
         self.n_rows += len(self._rows)
         self._rows = []
+        return tr
 
-    def close(self) -> None:
-        """Write what is left (and the last row, as ``slamnav run`` keeps it) and close."""
+    def close(self) -> Trajectory | None:
+        """Write what is left (and the last row, as ``slamnav run`` keeps it) and close;
+        returns the rows of that last write."""
         if self._last is not None and not self._last_written:
             self._rows.append(self._last)
             self._last_written = True
-        self.flush()
+        tr = self.flush()
         os.close(self._fd)
+        return tr
 
     def copy_to(self, dest: Path) -> None:
         """The rows written so far, as ``dest`` (atomically)."""

@@ -12,7 +12,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 from ..config import SlamnavConfig
 from ..errors import ConfigError
@@ -38,6 +38,8 @@ class LiveOptions:
     publish_url: str | None = None
     rerun_path: Path | None = None
     rerun_serve: bool = False
+    #: where a message for the user goes (the served recording's URL)
+    announce: Callable[[str], None] = lambda s: None
 
 
 @dataclass(frozen=True)
@@ -99,7 +101,7 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
     with output_errors(rf.out):  # live.csv appears once the source is open
         rf.out.mkdir(parents=True, exist_ok=True)
         csv = LiveCsv(rf.out / LIVE_CSV, _sig_cols(ekf), config.output.rate_hz, opts.estimator)
-    sinks = _Sinks(csv, opts, config)
+    sinks = _Sinks(csv, opts, rf)
     wall0 = time.monotonic()
     try:
         with _signals(stop):
@@ -109,7 +111,7 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
                 if arr is not None:
                     for a in buf.push(arr):
                         _process(a, ekf, sinks, stats)
-                sinks.tick(stats, ekf)
+                sinks.tick(stats)
             for a in buf.flush():  # the end: their wait for a newer sample is no latency
                 _process(a, ekf, sinks, None)
             sinks.rows(ekf.finish())
@@ -153,34 +155,40 @@ def _sig_cols(ekf: LiveEkf) -> dict[str, slice]:
 class _Sinks:
     """Where the estimate goes: live.csv, the publisher, the live recording."""
 
-    def __init__(self, csv: LiveCsv, opts: LiveOptions, config: SlamnavConfig):
+    def __init__(self, csv: LiveCsv, opts: LiveOptions, rf: RunFolder):
         self.csv = csv
         self.pub = None
         if opts.publish_url:
             from .publish import Publisher
             self.pub = Publisher(opts.publish_url)
         self.viz = None
-        if opts.rerun_path is not None or opts.rerun_serve:
+        if rf.recording is not None or opts.rerun_serve:
             from ..viz.live import LiveRecording
-            self.viz = LiveRecording(opts.rerun_path, serve=opts.rerun_serve)
+            self.viz = LiveRecording(rf.recording_target, serve=opts.rerun_serve,
+                                     name=opts.estimator, announce=opts.announce)
+        self._t = None
 
     def rows(self, rows) -> None:
         self.csv.add(rows)
-        if self.viz is not None and rows:
-            self.viz.rows(rows)
+        if rows:
+            self._t = rows[-1].t
 
     def estimate(self, t: float, ekf: LiveEkf) -> None:
         if self.pub is not None:
             self.pub.send(t, ekf.st.nav)
 
-    def tick(self, stats: LiveStats, ekf: LiveEkf) -> None:
-        self.csv.flush_if_due()
-        if self.viz is not None:
-            self.viz.tick(stats)
+    def tick(self, stats: LiveStats) -> None:
+        chunk = self.csv.flush_if_due()
+        if self.viz is not None and chunk is not None:
+            self.viz.chunk(chunk)
+            lat = stats.latencies_s[-1] if stats.latencies_s else None
+            self.viz.diagnostics(self._t, lat, stats.backlog_last_s)
 
     def close(self) -> None:
-        self.csv.close()
+        chunk = self.csv.close()
         if self.pub is not None:
             self.pub.close()
         if self.viz is not None:
+            if chunk is not None:
+                self.viz.chunk(chunk)
             self.viz.close()

@@ -114,3 +114,45 @@ def test_sigint_leaves_complete_outputs(flight, tmp_path):
     widths = {len(line.split(",")) for line in text.splitlines()}
     assert len(widths) == 1
     assert rec["trajectory_rows"] == len(tr)
+
+
+def test_live_recording_and_published_estimate(flight, tmp_path):
+    """--rerun writes the offline blueprint's entities as the run goes; --publish sends the
+    estimate, which matches trajectory.csv at the fix times."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "viz"))
+    from viz_rrd_tools import entity_paths, scalars
+    from slamnav.live.source import open_connection
+    from slamnav.viz import paths as P
+    from live_kit import free_udp_port as fp
+    pub_port = fp()
+    rx = open_connection(f"udp://127.0.0.1:{pub_port}")
+    rrd = tmp_path / "live.rrd"
+    got = []
+    import threading
+    done = threading.Event()
+
+    def listen():
+        while not done.is_set():
+            m = rx.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=0.2)
+            if m is not None:
+                got.append(m)
+    th = threading.Thread(target=listen, daemon=True)
+    th.start()
+    out, s = _live_run(flight, tmp_path, ReplayOptions(speed=SPEED), "--rerun", str(rrd),
+                       "--publish", f"udp://127.0.0.1:{pub_port}")
+    done.set()
+    th.join()
+    rx.close()
+    ents = entity_paths(rrd)
+    assert "/" + P.traj_vehicle("ekf") in ents and "/" + P.traj_path("ekf") in ents
+    t_b, v_b = scalars(rrd, "/" + P.diag_series("ekf", "backlog"))
+    assert t_b.size > 0 and np.all(v_b >= 0)
+    tr = trajectory(out / "trajectory.csv")
+    assert len(got) > 0.8 * len(flight.gnss)  # every fix after the alignment
+    t_pub = np.array([m.time_boot_ms / 1e3 for m in got])
+    lat_pub = np.array([m.lat * 1e-7 for m in got])
+    k = np.searchsorted(tr.t, t_pub - 1e-4)  # the row at the fix's IMU sample (<= 5 ms before)
+    k = np.clip(k, 0, len(tr) - 1)
+    assert np.max(np.abs(np.degrees(tr.lla[k, 0]) - lat_pub)) < 1e-6  # degE7 rounding: 1 cm
