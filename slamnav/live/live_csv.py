@@ -52,6 +52,7 @@ class LiveCsv:
         self._gi = 0
         self._flushed = time.monotonic()
         self.n_rows = 0
+        self.time_ref_s = 0.0  #: added to t in the file (the file sources' GPS seconds)
 
     def add(self, rows: Sequence[Row]) -> None:
         for r in rows:
@@ -83,7 +84,7 @@ class LiveCsv:
         if not self._rows:
             return None
         tr = rows_trajectory(self._rows, self.sig_cols, self.label)
-        cols, data = trajectory_table(tr)
+        cols, data = trajectory_table(tr, self.time_ref_s)
         body = bytes(_csv_bytes(_table(cols, data)))
         if not self._header:
             body = (",".join(cols) + "\n").encode() + body

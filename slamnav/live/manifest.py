@@ -26,13 +26,16 @@ from ..io.manifest import MAX_LEVER_ARM_M, manifest_error
 from ..types import FlightMeta
 from .mavlink_codec import ImuScale
 
-FORMATS = ("mavlink",)
+#: ``mavlink``: a MAVLink connection at ``url``; ``tail``: growing files, ``[imu] path`` (EuRoC
+#: CSV, ``format = "euroc"``) and ``[gnss] path`` (RTKLIB .pos, ``format = "rtklib-pos"``)
+FORMATS = ("mavlink", "tail")
+TAIL_FORMATS = {"imu": ("euroc",), "gnss": ("rtklib-pos",)}
 Vec3 = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class SourceSection:
-    url: str
+    url: str = ""
     format: str = "mavlink"
     #: the stream ends after this long without a message, once it has started (s)
     idle_timeout_s: float = 5.0
@@ -48,11 +51,21 @@ class SourceSection:
 @dataclass(frozen=True)
 class LiveImuSection:
     noise: dict
+    path: str | None = None  #: tail only: the growing file, and its format and axes
+    format: str = "euroc"
+    axes: str | None = None
+    R_body_imu: tuple[Vec3, Vec3, Vec3] | None = None
 
 
 @dataclass(frozen=True)
 class LiveGnssSection:
     lever_arm_m: Vec3 = (0.0, 0.0, 0.0)
+    path: str | None = None  #: tail only; the other keys as in a file manifest
+    format: str = "rtklib-pos"
+    use_velocity: bool = True
+    sigma_m: float | None = None
+    vel_sigma_mps: float | None = None
+    max_q: int = 6
 
 
 @dataclass(frozen=True)
@@ -72,6 +85,7 @@ class LiveSetup:
     meta: FlightMeta
     scale: ImuScale
     path: Path
+    manifest: LiveManifest | None = None
 
 
 def is_live_manifest(path: Path) -> bool:
@@ -95,6 +109,7 @@ def load_live_manifest(path: str | Path) -> LiveSetup:
     if s.format not in FORMATS:
         raise manifest_error(f"unknown live format {s.format!r} (known: {', '.join(FORMATS)})",
                              path, "source.format")
+    _check_streams(m, path)
     for k in ("idle_timeout_s", "start_timeout_s", "reorder_window_s", "gyro_scale", "accel_scale"):
         v = getattr(s, k)
         if not (math.isfinite(v) and v >= 0):
@@ -108,4 +123,19 @@ def load_live_manifest(path: str | Path) -> LiveSetup:
         raise manifest_error(str(e), path, "imu.noise") from None
     meta = FlightMeta(name=m.name, imu_noise=noise, lever_arm_b=list(m.gnss.lever_arm_m),
                       time_system="file", provenance=f"live {s.format} {s.url}")
-    return LiveSetup(s, meta, ImuScale(s.gyro_scale, s.accel_scale), path)
+    return LiveSetup(s, meta, ImuScale(s.gyro_scale, s.accel_scale), path, m)
+
+
+def _check_streams(m: LiveManifest, path: Path) -> None:
+    """``mavlink`` needs the url; ``tail`` the files and their formats."""
+    if m.source.format == "mavlink":
+        if not m.source.url:
+            raise manifest_error("required for format = \"mavlink\"", path, "source.url")
+        return
+    if m.imu.path is None:
+        raise manifest_error("required for format = \"tail\" (the growing EuRoC IMU CSV)",
+                             path, "imu.path")
+    for name, sec in (("imu", m.imu), ("gnss", m.gnss)):
+        if sec.format not in TAIL_FORMATS[name]:
+            raise manifest_error(f"a followed {name} file must be one of "
+                                 f"{', '.join(TAIL_FORMATS[name])}", path, f"{name}.format")

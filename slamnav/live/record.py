@@ -65,7 +65,7 @@ def backlog_stats(st: LiveStats) -> dict:
 
 
 def live_record(setup, config: SlamnavConfig, ekf, counters, stats: LiveStats, csv, wall: float,
-                stopped_by: str, warnings: list, estimator: str) -> dict:
+                time_ref_s: float, stopped_by: str, warnings: list, estimator: str) -> dict:
     st = ekf.st
     ekf_counters = dict(st.counters) if st is not None else {}
     ekf_counters["gnss_before_alignment"] = ekf.gnss_before_alignment
@@ -76,8 +76,8 @@ def live_record(setup, config: SlamnavConfig, ekf, counters, stats: LiveStats, c
         "log": str(setup.path.resolve()),
         "source": {"url": setup.source.url, "format": setup.source.format},
         "flight": setup.meta.name,
-        "time_system": setup.meta.time_system,
-        "time_ref_s": setup.meta.time_ref_s,
+        "time_system": "gpst" if setup.source.format == "tail" else "file",
+        "time_ref_s": time_ref_s,
         "stopped_by": stopped_by,
         "aligned": st is not None,
         "alignment": st.align.method if st is not None else None,

@@ -4,15 +4,20 @@ A sample is held until a sample ``window_s`` later (on the stream's clock) has a
 packets swapped in transit come out in time order. Counted, never fatal
 (``StreamCounters``): duplicates (same kind, same time: dropped), late samples (older than
 one already released: dropped), reordered arrivals (put back in order), and gaps in the IMU
-stream (an interval longer than ``gap_factor`` times the shortest interval seen, with the
-samples missing in it estimated from that period). A window of 0 releases every sample at once.
+stream (an interval longer than ``gap_factor`` = 1.75 times the nominal period, the median of
+the last 64 intervals that were not gaps: one lost sample is a gap, the 1.5-period intervals of a
+jittery IMU are not; the samples missing in it estimated from that period). A window of 0
+releases every sample at once.
 """
 
 from __future__ import annotations
 
 import heapq
 import itertools
+from collections import deque
 from dataclasses import dataclass, fields
+
+import numpy as np
 
 from .samples import IMU, Arrival
 
@@ -35,7 +40,7 @@ class StreamCounters:
 
 
 class ReorderBuffer:
-    def __init__(self, window_s: float, counters: StreamCounters, gap_factor: float = 1.5):
+    def __init__(self, window_s: float, counters: StreamCounters, gap_factor: float = 1.75):
         self.window_s = float(window_s)
         self.c = counters
         self.gap_factor = gap_factor
@@ -45,7 +50,8 @@ class ReorderBuffer:
         self._newest = -float("inf")
         self._released_key = (-float("inf"), -1)
         self._imu_t: float | None = None
-        self._imu_dt: float | None = None
+        self._imu_dt: float | None = None  # the nominal period: median of recent intervals
+        self._recent: deque = deque(maxlen=64)
 
     def push(self, a: Arrival) -> list[Arrival]:
         """Add one arrival; returns the arrivals now released, in time order."""
@@ -87,9 +93,11 @@ class ReorderBuffer:
     def _note_imu(self, t: float) -> None:
         if self._imu_t is not None:
             d = t - self._imu_t
-            if self._imu_dt is None or d < self._imu_dt:
-                self._imu_dt = d  # the shortest interval seen: the nominal period
-            elif d > self.gap_factor * self._imu_dt:
+            if self._imu_dt is not None and d > self.gap_factor * self._imu_dt:
                 self.c.imu_gaps += 1
                 self.c.imu_samples_missing += int(round(d / self._imu_dt)) - 1
+            else:
+                self._recent.append(d)
+                if self._imu_dt is None or len(self._recent) % 16 == 0:
+                    self._imu_dt = float(np.median(self._recent))
         self._imu_t = t

@@ -97,7 +97,7 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
     ekf = LiveEkf(config, setup.meta)
     buf = ReorderBuffer(setup.source.reorder_window_s, counters)
     warm_up(config, setup.meta)
-    conn = open_connection(setup.source.url)
+    arrivals, close, clock = _open_source(setup, counters, stop)
     with output_errors(rf.out):  # live.csv appears once the source is open
         rf.out.mkdir(parents=True, exist_ok=True)
         csv = LiveCsv(rf.out / LIVE_CSV, _sig_cols(ekf), config.output.rate_hz, opts.estimator)
@@ -105,9 +105,8 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
     wall0 = time.monotonic()
     try:
         with _signals(stop):
-            for arr in threaded(mavlink_arrivals(
-                    conn, setup.scale, counters, idle_timeout_s=setup.source.idle_timeout_s,
-                    start_timeout_s=setup.source.start_timeout_s, stop=stop)):
+            for arr in arrivals:
+                csv.time_ref_s = _time_ref(clock)
                 if arr is not None:
                     for a in buf.push(arr):
                         _process(a, ekf, sinks, stats)
@@ -116,18 +115,35 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
                 _process(a, ekf, sinks, None)
             sinks.rows(ekf.finish())
     finally:
-        conn.close()
+        close()
         sinks.close()
     wall = time.monotonic() - wall0
     with output_errors(rf.out):
         csv.copy_to(rf.staging / "trajectory.csv")
-        rec = live_record(setup, config, ekf, counters, stats, csv, wall,
+        rec = live_record(setup, config, ekf, counters, stats, csv, wall, csv.time_ref_s,
                           stop.why or "end of stream",
                           merge_warnings((), logged, [], []), opts.estimator)
         from ..pipeline import write_json
         write_json(rf.staging / "run.json", rec)
     commit_run_folder(rf)
     return LiveSummary(rf.out, rec["stopped_by"], csv.n_rows, rec)
+
+
+def _open_source(setup: LiveSetup, counters: StreamCounters, stop):
+    """``(arrivals, close, clock)``: the source's arrivals (None ticks included), how to close
+    it, and the clock of file sources (None: the messages' own clock, time_ref_s 0)."""
+    if setup.source.format == "tail":
+        from .tail import tail_source
+        arrivals, clock = tail_source(setup, stop)
+        return arrivals, lambda: None, clock
+    conn = open_connection(setup.source.url)
+    s = setup.source
+    return threaded(mavlink_arrivals(conn, setup.scale, counters, idle_timeout_s=s.idle_timeout_s,
+                                     start_timeout_s=s.start_timeout_s, stop=stop)), conn.close, None
+
+
+def _time_ref(clock) -> float:
+    return float(clock.ref_s) if clock is not None and clock.ref_s is not None else 0.0
 
 
 def _process(a: Arrival, ekf: LiveEkf, sinks: "_Sinks", stats: LiveStats | None) -> None:

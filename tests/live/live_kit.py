@@ -87,8 +87,8 @@ def finish(proc: subprocess.Popen, timeout: float = 120.0) -> tuple[int, str, st
     return proc.returncode, out, err
 
 
-def interrupt(proc: subprocess.Popen) -> None:
-    proc.send_signal(signal.SIGINT)
+def interrupt(proc: subprocess.Popen, name: str = "SIGINT") -> None:
+    proc.send_signal(getattr(signal, name))
 
 
 def run_json(out: Path) -> dict:

@@ -90,7 +90,8 @@ def test_loss_and_reordering_are_counted_and_tolerated(flight, tmp_path):
     assert faulty <= 1.5 * clean, (faulty, clean)
 
 
-def test_sigint_leaves_complete_outputs(flight, tmp_path):
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_interruption_leaves_complete_outputs(flight, tmp_path, sig):
     port = free_udp_port()
     out = tmp_path / "live"
     proc = start_live(live_manifest(tmp_path, port, flight, idle_s=30.0), out)
@@ -100,13 +101,13 @@ def test_sigint_leaves_complete_outputs(flight, tmp_path):
                                                    ReplayOptions(speed=2.0)), daemon=True)
         th.start()
         th.join(timeout=9.0)  # the flight is 30 s: at 2x still running after 9 s
-        interrupt(proc)
+        interrupt(proc, sig)
         code, _, err = finish(proc)
     finally:
         proc.kill()
     assert code == 0, err
     rec = run_json(out)
-    assert rec["stopped_by"] == "SIGINT"
+    assert rec["stopped_by"] == sig
     tr = trajectory(out / "trajectory.csv")
     assert 0 < len(tr) < len(flight.imu)
     text = (out / "live.csv").read_text()

@@ -1,0 +1,124 @@
+"""Real time of ``slamnav live --estimator ekf`` fed by ``slamnav replay`` over loopback UDP.
+
+Usage::
+
+    .venv/bin/python scripts/bench_live.py [--minutes 2] [--speeds 5,10,20,40]
+
+1. At 1x: a simulated ``paper_uav`` flight (200 Hz IMU, 5 Hz GNSS) of ``--minutes`` replayed
+   in real time; the update latency (arrival of a GNSS message -> posterior) median / p95 / max
+   and the backlog (how long a sample waits before it is processed) in the first and second
+   half of the run: flat = the same.
+2. The highest speed kept up with: the first minute replayed at each of ``--speeds``; a speed
+   is kept up with when no packet is lost and the backlog's second-half mean stays below
+   ``KEEP_UP_BACKLOG_S``.
+3. The baseline, measured in the same run: the offline ``slamnav run --estimator ekf`` on the
+   same minute (whole process, real-time factor from its run.json); the live ratio is the
+   highest kept-up speed over the offline real-time factor.
+
+Every figure is of whole processes (``python -m slamnav ...``), as a user runs them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+KEEP_UP_BACKLOG_S = 0.1
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+
+
+def _slamnav(*args: str, **kw) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "slamnav", "-q", *args], cwd=ROOT, env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _manifest(folder: Path, port: int) -> Path:
+    p = folder / f"live_{port}.toml"
+    p.write_text(f"""name = "bench"
+[source]
+url = "udp://127.0.0.1:{port}"
+idle_timeout_s = 2.0
+start_timeout_s = 120.0
+[imu]
+noise = {{ preset = "tactical" }}
+[gnss]
+lever_arm_m = [0.4, 0.0, -0.3]
+""")
+    return p
+
+
+def live_run(log: Path, folder: Path, speed: float) -> dict:
+    port = _port()
+    out = folder / f"live_{speed:g}x"
+    proc = _slamnav("live", str(_manifest(folder, port)), "--out", str(out))
+    while not (out / "live.csv").exists():
+        if proc.poll() is not None:
+            raise SystemExit(f"slamnav live failed: {proc.communicate()}")
+        time.sleep(0.05)
+    rp = _slamnav("replay", str(log), "--to", f"udp://127.0.0.1:{port}", "--speed", str(speed))
+    r_out, r_err = rp.communicate()
+    _, err = proc.communicate(timeout=600)
+    if proc.returncode != 0:
+        raise SystemExit(f"slamnav live failed: {err}")
+    rec = json.loads((out / "run.json").read_text())
+    sent = int(r_out.split()[1])
+    c = rec["stream_counters"]
+    b = rec["backlog"]
+    return {"speed": speed, "sent": sent, "received": c["imu_received"] + c["gnss_received"],
+            "lost": sent - c["imu_received"] - c["gnss_received"],
+            "update_latency": rec["update_latency"],
+            "backlog_first_half_mean_s": b["first_half_mean_s"],
+            "backlog_second_half_mean_s": b["second_half_mean_s"], "backlog_max_s": b["max_s"],
+            "wall_s": rec["wall_time_s"]}
+
+
+def offline_rtf(log: Path, folder: Path) -> float:
+    out = folder / "offline"
+    p = _slamnav("run", str(log), "--estimator", "ekf", "--out", str(out))
+    p.communicate()
+    return float(json.loads((out / "run.json").read_text())["realtime_factor"])
+
+
+def simulate(folder: Path, seconds: float) -> Path:
+    out = folder / f"sim_{seconds:g}"
+    p = _slamnav("simulate", "paper_uav", "--duration", str(seconds), "--out", str(out))
+    p.communicate()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=2.0)
+    ap.add_argument("--speeds", default="5,10,20,40")
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as td:
+        folder = Path(td)
+        res = {"realtime_1x": live_run(simulate(folder, 60 * a.minutes), folder, 1.0)}
+        minute = simulate(folder, 60.0)
+        res["offline_realtime_factor"] = offline_rtf(minute, folder)
+        res["speeds"] = [live_run(minute, folder, float(s)) for s in a.speeds.split(",")]
+        kept = [r["speed"] for r in res["speeds"] if r["lost"] == 0
+                and (r["backlog_second_half_mean_s"] or 0.0) < KEEP_UP_BACKLOG_S]
+        res["highest_speed_kept_up"] = max(kept) if kept else None
+        if kept:
+            res["live_over_offline"] = max(kept) / res["offline_realtime_factor"]
+    json.dump(res, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+if __name__ == "__main__":
+    main()
