@@ -9,7 +9,8 @@ Usage::
    and the backlog (how long a sample waits before it is processed) in the first and second
    half of the run: flat = the same.
 2. The highest speed kept up with: the first minute replayed at each of ``--speeds``; a speed
-   is kept up with when no packet is lost and the backlog's second-half mean stays below
+   is kept up with when no packet is lost and the backlog does not grow: its second-half mean
+   is at most the first half's (which holds the one-off burst of the alignment) plus
    ``KEEP_UP_BACKLOG_S``.
 3. The baseline, measured in the same run: the offline ``slamnav run --estimator ekf`` on the
    same minute (whole process, real-time factor from its run.json); the live ratio is the
@@ -31,7 +32,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-KEEP_UP_BACKLOG_S = 0.1
+KEEP_UP_BACKLOG_S = 0.05
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 
 
@@ -107,12 +108,15 @@ def main() -> None:
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as td:
         folder = Path(td)
-        res = {"realtime_1x": live_run(simulate(folder, 60 * a.minutes), folder, 1.0)}
+        res = {}
+        if a.minutes > 0:  # 0: the speed sweep only
+            res["realtime_1x"] = live_run(simulate(folder, 60 * a.minutes), folder, 1.0)
         minute = simulate(folder, 60.0)
         res["offline_realtime_factor"] = offline_rtf(minute, folder)
         res["speeds"] = [live_run(minute, folder, float(s)) for s in a.speeds.split(",")]
         kept = [r["speed"] for r in res["speeds"] if r["lost"] == 0
-                and (r["backlog_second_half_mean_s"] or 0.0) < KEEP_UP_BACKLOG_S]
+                and (r["backlog_second_half_mean_s"] or 0.0)
+                <= (r["backlog_first_half_mean_s"] or 0.0) + KEEP_UP_BACKLOG_S]
         res["highest_speed_kept_up"] = max(kept) if kept else None
         if kept:
             res["live_over_offline"] = max(kept) / res["offline_realtime_factor"]

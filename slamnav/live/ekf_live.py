@@ -115,19 +115,17 @@ class LiveEkf:
 
     # ---- the stream
     def _imu(self, s: ImuSample) -> list[Row]:
-        t2 = np.array([self._last_t, s.t])
-        dth, dvel, dt = increments_from_rates(t2, np.array([self._last_w, s.gyro_b]),
-                                              np.array([self._last_f, s.accel_b]),
-                                              self.cfg.rate_integration)
+        dth, dvel, dt = _increment(self._last_t, self._last_w, self._last_f, s,
+                                   self.cfg.rate_integration == "trapezoid")
         out = []
         while self._early and self._early[0].t < s.t:  # buffered fixes, in stream order
             out += self._fix(self._early.pop(0))
         self._k += 1
-        if dt[1] > self.st.timing.gap_dt_s:
+        if dt > self.st.timing.gap_dt_s:
             self.st.book.gap_idx = np.append(self.st.book.gap_idx, self._k)
         self._last_t, self._last_w, self._last_f = s.t, s.gyro_b, s.accel_b
         self._pend_t.append(s.t)
-        self._pend.append((dth[1], dvel[1], dt[1]))
+        self._pend.append((dth, dvel, dt))
         due = [a for a in self.aids if a.due(s.t)]
         if s.t >= self._t_cov0 + self._m_cov * self._cov_step or due:
             while self._t_cov0 + self._m_cov * self._cov_step <= s.t:
@@ -150,9 +148,9 @@ class LiveEkf:
         st, out = self.st, []
         m = len(self._pend)
         if m:
-            inc = np.zeros((m + 1, 3)), np.zeros((m + 1, 3)), np.zeros(m + 1)
-            for i, (a, v, d) in enumerate(self._pend, start=1):
-                inc[0][i], inc[1][i], inc[2][i] = a, v, d
+            dth, dvel, dt = zip(*self._pend)  # row 0: the last sample already propagated
+            inc = (np.vstack([np.zeros(3), *dth]), np.vstack([np.zeros(3), *dvel]),
+                   np.array((0.0,) + dt))
             nav_o, sig_o = np.zeros((m + 1, 10)), np.zeros((m + 1, st.sig_idx.size))
             st.propagate(inc[0], inc[1], inc[2], 1, m + 1, nav_o, sig_o)
             out.append(self._held)
@@ -163,6 +161,15 @@ class LiveEkf:
         rec = st.epoch(self._kprev, self._last_t, fixes, aids)
         self._held = Row(self._last_t, st.nav.copy(), rec.sig, st.par.copy())
         return out
+
+
+def _increment(t0: float, w0, f0, s: ImuSample, trapezoid: bool):
+    """The increments of :func:`~slamnav.ins.mechanization.increments_from_rates` over
+    (t0, s.t], one interval at a time (the same floating-point operations)."""
+    dt = s.t - t0
+    if trapezoid:
+        return 0.5 * (s.gyro_b + w0) * dt, 0.5 * (s.accel_b + f0) * dt, dt
+    return s.gyro_b * dt, s.accel_b * dt, dt
 
 
 def _sample_of(g, j: int) -> GnssSample:

@@ -131,6 +131,11 @@ def _check_streams(m: LiveManifest, path: Path) -> None:
     if m.source.format == "mavlink":
         if not m.source.url:
             raise manifest_error("required for format = \"mavlink\"", path, "source.url")
+        from .source import connection_spec
+        try:
+            connection_spec(m.source.url)
+        except ConfigError as e:
+            raise manifest_error(str(e), path, "source.url") from None
         return
     if m.imu.path is None:
         raise manifest_error("required for format = \"tail\" (the growing EuRoC IMU CSV)",

@@ -98,10 +98,14 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
     buf = ReorderBuffer(setup.source.reorder_window_s, counters)
     warm_up(config, setup.meta)
     arrivals, close, clock = _open_source(setup, counters, stop)
-    with output_errors(rf.out):  # live.csv appears once the source is open
-        rf.out.mkdir(parents=True, exist_ok=True)
-        csv = LiveCsv(rf.out / LIVE_CSV, _sig_cols(ekf), config.output.rate_hz, opts.estimator)
-    sinks = _Sinks(csv, opts, rf)
+    try:
+        with output_errors(rf.out):  # live.csv appears once the source is open
+            rf.out.mkdir(parents=True, exist_ok=True)
+            csv = LiveCsv(rf.out / LIVE_CSV, _sig_cols(ekf), config.output.rate_hz, opts.estimator)
+        sinks = _Sinks(csv, opts, rf)
+    except BaseException:
+        close()
+        raise
     wall0 = time.monotonic()
     try:
         with _signals(stop):
