@@ -8,6 +8,7 @@ past the first GNSS fix (the static window of a standstill start lies before tha
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,9 @@ from ..types import FlightMeta, GnssFixes
 from .samples import GnssSample, ImuSample
 
 ALIGN_MARGIN_S = 1.0
+#: before the first GNSS fix only this much IMU data is kept (a stream without GNSS for hours
+#: must not fill the memory; the alignment looks at most align_static_s before the fix)
+PRE_FIX_KEEP_S = 120.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,13 +40,15 @@ class Buffered:
 class AlignBuffer:
     def __init__(self, config: SlamnavConfig, meta: FlightMeta):
         self.config, self.meta = config, meta
-        self.imu: list[ImuSample] = []
+        self.imu: deque[ImuSample] = deque()
         self.fixes: list[GnssSample] = []
 
     def add(self, s) -> bool:
         """Buffer one sample (time-ordered); True when the buffer is long enough to align."""
         if isinstance(s, ImuSample):
             self.imu.append(s)
+            while not self.fixes and s.t - self.imu[0].t > PRE_FIX_KEEP_S:
+                self.imu.popleft()
         else:
             self.fixes.append(s)
         return (bool(self.fixes) and len(self.imu) >= 3 and self.imu[-1].t >= self.fixes[0].t

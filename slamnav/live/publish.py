@@ -16,7 +16,7 @@ from .. import geo
 from ..frames import quat_to_dcm, quat_to_euler
 from .source import open_connection
 
-_NAN9 = [float("nan")] * 21
+_UNKNOWN_COV = [float("nan")] * 21  #: ODOMETRY pose / velocity covariance: not given
 
 
 class Publisher:
@@ -40,7 +40,7 @@ class Publisher:
         m.send(mav.MAVLink_odometry_message(
             int(round(t * 1e6)), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD,
             *[float(x) for x in p_n], [float(x) for x in q], *[float(x) for x in v_b],
-            float("nan"), float("nan"), float("nan"), _NAN9, _NAN9, 0,
+            float("nan"), float("nan"), float("nan"), _UNKNOWN_COV, _UNKNOWN_COV, 0,
             mav.MAV_ESTIMATOR_TYPE_NAIVE, 100))
         self.sent += 1
 
