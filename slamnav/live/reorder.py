@@ -17,9 +17,15 @@ import itertools
 from collections import deque
 from dataclasses import dataclass, fields
 
+import logging
+
 import numpy as np
 
 from .samples import IMU, Arrival
+
+log = logging.getLogger(__name__)
+#: this many late samples in a row are reported as a clock that went back
+CLOCK_RESET_LATE_RUN = 200
 
 
 @dataclass
@@ -50,6 +56,7 @@ class ReorderBuffer:
         self._newest = -float("inf")
         self._released_key = (-float("inf"), -1)
         self._imu_t: float | None = None
+        self._late_run = 0  # late samples in a row
         self._imu_dt: float | None = None  # the nominal period: median of recent intervals
         self._recent: deque = deque(maxlen=64)
 
@@ -66,7 +73,13 @@ class ReorderBuffer:
             return []
         if key < self._released_key:
             self.c.late_dropped += 1
+            self._late_run += 1
+            if self._late_run == CLOCK_RESET_LATE_RUN:
+                log.warning("%d samples in a row are older than the stream's time %.3f s: its "
+                            "clock went back (an autopilot reboot?); they are dropped",
+                            self._late_run, self._released_key[0])
             return []
+        self._late_run = 0
         if s.t < self._newest:
             self.c.reordered += 1
         self._newest = max(self._newest, s.t)

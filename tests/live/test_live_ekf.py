@@ -157,3 +157,13 @@ def test_live_recording_and_published_estimate(flight, tmp_path):
     k = np.searchsorted(tr.t, t_pub - 1e-4)  # the row at the fix's IMU sample (<= 5 ms before)
     k = np.clip(k, 0, len(tr) - 1)
     assert np.max(np.abs(np.degrees(tr.lla[k, 0]) - lat_pub)) < 1e-6  # degE7 rounding: 1 cm
+
+
+def test_gps_raw_int_stream(flight, offline, tmp_path):
+    """The autopilot's usual GNSS message (no vertical velocity: fused as 0 +- 10 m/s): the
+    horizontal RMSE stays within 1.5x of the offline run on the full fixes."""
+    out, _ = _live_run(flight, tmp_path, ReplayOptions(speed=SPEED, gnss_message="GPS_RAW_INT"))
+    rec = run_json(out)
+    assert rec["counters"]["gnss_velocity_used"] == rec["counters"]["gnss_used"] > 0
+    live = horizontal_rmse(trajectory(out / "trajectory.csv"), flight.truth)
+    assert live <= 1.5 * horizontal_rmse(offline, flight.truth), live

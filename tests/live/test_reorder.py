@@ -51,3 +51,15 @@ def test_gaps_and_missing_samples():
         b.push(_imu(k * 0.005))
     b.flush()
     assert c.imu_gaps == 2 and c.imu_samples_missing == 4
+
+
+def test_a_clock_that_goes_back_is_reported_once(caplog):
+    c = StreamCounters()
+    b = ReorderBuffer(0.0, c)
+    for k in range(100):
+        b.push(_imu(1000.0 + k * 0.005))
+    with caplog.at_level("WARNING", logger="slamnav.live.reorder"):
+        for k in range(500):  # a reboot: the clock starts again at 0
+            b.push(_imu(k * 0.005))
+    assert c.late_dropped == 500
+    assert sum("clock went back" in r.message for r in caplog.records) == 1
