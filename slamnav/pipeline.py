@@ -35,6 +35,7 @@ from .config import SlamnavConfig
 from .configtools import to_dict
 from .errors import OutputError, SlamnavError
 from .estimator import RunResult, get_estimator
+from .eval.time_tags import residual_step_warning
 from .io.atomic import write_text_atomic
 from .io.logs import load_log
 from .io.run_dir import (RUN_JSON, RunFolder, commit_run_folder, discard_run_folder,
@@ -136,6 +137,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
             t_start, cpu_start = time.perf_counter(), time.process_time()
             result = est.run(log.without_truth(), config, progress)
             wall, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
+            _check_time_tags(log, result)
             t_write = time.perf_counter()
             with output_errors(rf.out):
                 files, metrics, rec_error = _write_outputs(rf, log, estimator, result, config)
@@ -160,6 +162,20 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         files.append(rf.recording)
     return RunSummary(result=result, out_dir=rf.out, metrics=metrics, wall_s=wall,
                       files=tuple(files), warnings=tuple(warnings))
+
+
+def _check_time_tags(log: FlightLog, result: RunResult) -> None:
+    """Warn (logged, so into run.json) when the fixes' apparent latency against the estimate
+    steps (slamnav/eval/time_tags.py) -- unless the estimator already reported the tags or
+    estimated the latency itself."""
+    d = result.diagnostics
+    if "gnss_latency_s" in d.values or any(w.startswith("GNSS time tags") for w in d.warnings):
+        return
+    if result.trajectory.partial or log.gnss is None:
+        return
+    w = residual_step_warning(result.trajectory, log.gnss, log.meta.lever_arm_b)
+    if w:
+        log_.warning("%s", w)
 
 
 def _write_outputs(rf: RunFolder, log: FlightLog, estimator: str, result: RunResult,

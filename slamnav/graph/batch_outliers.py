@@ -15,7 +15,6 @@ import numpy as np
 from .factors import mahalanobis
 from .gnss_gate import gate_d2
 from .keys import V, X
-from .latency import D
 
 
 def outlier_fixes(records, values: gtsam.Values, lever_arm_b: np.ndarray, cfg) -> set[int]:
@@ -25,8 +24,9 @@ def outlier_fixes(records, values: gtsam.Values, lever_arm_b: np.ndarray, cfg) -
         return set()
     poses = [values.atPose3(X(r.k)) for r in rec]
     pred = np.array([p.translation() + p.rotation().matrix() @ lever_arm_b for p in poses])
-    if values.exists(D):  # an estimated latency: the fix saw the antenna tau earlier
-        pred -= float(values.atVector(D)[0]) * np.array([values.atVector(V(r.k)) for r in rec])
+    for i, r in enumerate(rec):  # an estimated latency: the fix saw the antenna tau earlier
+        if r.latency_key is not None:
+            pred[i] -= float(values.atVector(r.latency_key)[0]) * values.atVector(V(r.k))
     C = np.array([r.cov_n0 for r in rec]) + cfg.gnss_gate_floor_m ** 2 * np.eye(3)
     d = mahalanobis(pred - np.array([r.z_n0 for r in rec]), C)
     return {r.k for r, dd in zip(rec, d) if dd ** 2 > gate_d2(cfg.gnss_gate_prob)}

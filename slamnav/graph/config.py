@@ -129,6 +129,9 @@ class GraphConfig:
     #: opt-in: estimate one constant GNSS latency (s; a fix stamped t measured the antenna at
     #: t - latency) as a graph variable (batch only; docs/graph.md)
     estimate_gnss_latency: bool = False
+    #: its segments (s): one latency per segment, so a receiver clock jump is found and
+    #: corrected; inf: one constant latency for the whole log
+    gnss_latency_segment_s: float = 20.0
 
     def __post_init__(self):
         def bad(key, msg):
@@ -182,5 +185,7 @@ class GraphConfig:
             bad("landmark_online_window_s", "must be a finite number > 0")
         if not self.covariance_interval_s >= 0:
             bad("covariance_interval_s", "must be >= 0")
+        if not self.gnss_latency_segment_s > 0:  # inf allowed: one constant latency
+            bad("gnss_latency_segment_s", "must be > 0 (inf: one latency for the whole log)")
         if not (self.lm_max_iterations >= 1 and self.isam2_relinearize_skip >= 1):
             bad("lm_max_iterations", "iteration counts must be >= 1")

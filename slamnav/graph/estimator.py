@@ -6,6 +6,7 @@ truth. See ``docs/graph.md`` for the model (frames, Earth, factors, solvers, out
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass
@@ -15,13 +16,14 @@ import numpy as np
 
 from ..config import SlamnavConfig
 from ..errors import UnknownEstimatorError
-from ..estimator import RunDiagnostics, RunResult
+from ..estimator import RunDiagnostics, RunResult, TimeSeries
 from ..progress import Progress
 from ..types import FlightLog
 from . import batch as bt
 from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
-from .latency import latency_estimate, latency_warning
+from .latency import (MAX_PASSES, RETAG_S, fix_latency, latency_profile, latency_report,
+                      needs_retag, retag, step_times)
 from .landmark_factors import LandmarkBuilder, landmark_epochs
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
@@ -65,15 +67,26 @@ def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
 @dataclass
 class BatchEstimator:
     name: str = "batch"
+    #: the GNSS latency passes (graph.estimate_gnss_latency, slamnav/graph/latency.py): the
+    #: fixes (indices into the log's) that start a latency segment, where an earlier pass found
+    #: the tags to jump; each fix's re-tagging shift (s); the pass
+    latency_breaks: tuple[int, ...] = ()
+    gnss_shift_s: tuple[float, ...] = ()
+    latency_pass: int = 0
 
     def run(self, log: FlightLog, config: SlamnavConfig, progress: Progress | None = None) -> RunResult:
         progress = progress or Progress()
         log = log.without_truth()
         cfg = config.graph
         wall0 = time.perf_counter()
+        as_given = log
+        if self.gnss_shift_s:
+            log = log.replace(gnss=retag(log.gnss, np.asarray(self.gnss_shift_s)))
         lmb = _landmarks(log, config)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
-            prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task)
+            breaks = tuple(log.gnss.t[list(self.latency_breaks)]) if self.latency_breaks else ()
+            prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,
+                                 breaks)
         init = prob.initial_values()
         lm_facs = []
         if lmb is not None:
@@ -101,18 +114,27 @@ class BatchEstimator:
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
         latency = {}
+        lat_series = {}
         if cfg.estimate_gnss_latency:
-            tau, sig = latency_estimate(res, marg)
-            latency = {"gnss_latency_s": tau, "gnss_latency_sigma_s": sig}
-            w = latency_warning(tau, sig)
-            if w:
+            idx = np.searchsorted(log.gnss.t, prob.gnss.t)  # the problem's fixes in the log's
+            shift = np.asarray(self.gnss_shift_s) if self.gnss_shift_s else np.zeros(len(log.gnss))
+            prof = latency_profile(res, marg, prob.gnss.t, prob.latency_segments, shift[idx])
+            again = self._next_latency_pass(prof, prob, res, log, as_given, idx, shift)
+            if again is not None:
+                return again.run(as_given, config, progress)
+            latency, lat_warnings = latency_report(prof)
+            for w in lat_warnings:
                 log_.warning("%s", w)
                 prob.warnings.append(w)
+            lat_series["gnss_latency"] = TimeSeries(0.5 * (prof.t0 + prof.t1),
+                                                    np.column_stack([prof.tau, prof.sigma]),
+                                                    ("latency", "sigma"), "s")
         traj = to_trajectory(prob.frame, states, prob.seg, log.imu, label="batch")
         used = {id(r.factor) for r in prob.gnss_records if r.k not in outliers}
         series = gnss_series(prob.gnss_records, states, prob.kf_t, prob.lever_arm_b, cfg,
                              lambda f: id(f) in used)
         series.update(outlier_series(prob, outliers))
+        series.update(lat_series)
         if lmb is not None:
             series.update(lmb.residual_series(res))
         counters = dict(prob.counters, solver_fallbacks=rep.fallbacks, lm_iterations=rep.iterations,
@@ -131,6 +153,32 @@ class BatchEstimator:
                                                     warnings=prob.warnings,
                                                     events=events, standstills=prob.standstills),
                          output_note=OUTPUT_NOTE)
+
+
+    def _next_latency_pass(self, prof, prob, res, log, as_given, idx, shift):
+        """The estimator of the next latency pass, or None: re-tag the fixes by their regime's
+        latency (the first-order model is exact only for a small one) and start a segment at
+        each newly located step."""
+        if self.latency_pass + 1 >= MAX_PASSES:
+            return None
+        brk = set(self.latency_breaks)
+        if len(prof.regimes) > 1:
+            at = step_times(prof, prob.gnss_records, res, prob.lever_arm_b, prob.gnss.t,
+                            prob.latency_segments)
+            brk |= set(np.searchsorted(log.gnss.t, at).tolist())
+        if not (needs_retag(prof) and (brk != set(self.latency_breaks)
+                                       or any(abs(float(np.mean(prof.residual[list(g)]))) > RETAG_S
+                                              for g in prof.groups))):
+            return None
+        new = shift.copy()
+        new[idx] = fix_latency(prof, prob.latency_segments)
+        if retag(as_given.gnss, new) is None:
+            return None
+        log_.info("GNSS latency pass %d: re-tagging the fixes (regimes %s), segments from fixes %s",
+                  self.latency_pass + 1, [round(r[2], 3) for r in prof.regimes], sorted(brk))
+        return dataclasses.replace(self, latency_breaks=tuple(sorted(brk)),
+                                   gnss_shift_s=tuple(float(x) for x in new),
+                                   latency_pass=self.latency_pass + 1)
 
 
 def make_estimator(name: str):

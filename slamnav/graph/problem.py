@@ -52,6 +52,7 @@ class GnssFactorRecord:
     z_n0: np.ndarray  #: measured (antenna position, or body velocity after the arm term)
     cov_n0: np.ndarray
     factor: object = None  #: the gtsam factor in ``GraphProblem.factors[k]``
+    latency_key: int | None = None  #: the fix's latency variable (:mod:`.latency`), if estimated
 
 
 @dataclass(eq=False)
@@ -77,6 +78,8 @@ class GraphProblem:
     standstills: tuple = ()
     #: one-line warnings for run.json (IMU saturation, GNSS time tags)
     warnings: list = field(default_factory=list)
+    #: per fix of ``gnss``: its latency segment (:mod:`.latency`), when the latency is estimated
+    latency_segments: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -139,22 +142,24 @@ def _accelerations(log: FlightLog, seg: ImuSegments, frame: TangentFrame, Rs: np
 
 
 def _gnss_factors(k: int, j: int, g: GnssN0, arm: np.ndarray, v_arm: np.ndarray, cfg: GraphConfig,
-                  a_n0: np.ndarray | None) -> list[GnssFactorRecord]:
+                  a_n0: np.ndarray | None, s: int = 0) -> list[GnssFactorRecord]:
     """The position (and velocity) factor of fix ``j`` at keyframe ``k``, with the latency
-    variable (:mod:`.latency`) when ``a_n0`` (the keyframe's acceleration) is given."""
+    variable ``D(s)`` of its segment (:mod:`.latency`) when ``a_n0`` (the keyframe's
+    acceleration) is given."""
     kern = (cfg.gnss_robust, cfg.gnss_robust_k)
+    dk = lat.D(s) if a_n0 is not None else None
     if a_n0 is not None:
-        f = lat.latency_position_factor(k, g.p_ant_n0[j], fb.robust(fb.gaussian(g.pos_cov_n0[j]), *kern), arm)
+        f = lat.latency_position_factor(k, g.p_ant_n0[j], fb.robust(fb.gaussian(g.pos_cov_n0[j]), *kern), arm, s)
     else:
         f = fb.gnss_position_factor(k, g.p_ant_n0[j], g.pos_cov_n0[j], arm, *kern)
-    out = [GnssFactorRecord(k, j, "pos", g.p_ant_n0[j], g.pos_cov_n0[j], f)]
+    out = [GnssFactorRecord(k, j, "pos", g.p_ant_n0[j], g.pos_cov_n0[j], f, dk)]
     if g.has_vel[j] and cfg.use_gnss_velocity:
         z = g.v_ant_n0[j] - v_arm
         if a_n0 is not None:
-            f = lat.latency_velocity_factor(k, z, fb.robust(fb.gaussian(g.vel_cov_n0[j]), *kern), a_n0)
+            f = lat.latency_velocity_factor(k, z, fb.robust(fb.gaussian(g.vel_cov_n0[j]), *kern), a_n0, s)
         else:
             f = fb.gnss_velocity_factor(k, g.v_ant_n0[j], g.vel_cov_n0[j], v_arm, *kern)
-        out.append(GnssFactorRecord(k, j, "vel", z, g.vel_cov_n0[j], f))
+        out.append(GnssFactorRecord(k, j, "vel", z, g.vel_cov_n0[j], f, dk))
     return out
 
 
@@ -266,8 +271,9 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
 
 
 def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
-                  progress_task=None) -> GraphProblem:
-    """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values."""
+                  progress_task=None, latency_breaks: tuple[float, ...] = ()) -> GraphProblem:
+    """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values
+    (``latency_breaks``: extra fix times that start a latency segment, :mod:`.latency`)."""
     if log.gnss is None or len(log.gnss) == 0:
         raise EstimatorError("the factor graph needs GNSS fixes to anchor its start (none in the log)")
     imu = log.imu
@@ -391,10 +397,14 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)
     else:
         facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
+    lat_seg = None
     if cfg.estimate_gnss_latency:
+        lat_seg = lat.fix_segments(g.t, cfg.gnss_latency_segment_s,
+                                   np.r_[time_tag_jumps(gfix).t, np.asarray(latency_breaks, float)])
         extra_values = extra_values or [gtsam.Values() for _ in range(K)]
-        extra_values[0].insert(lat.D, np.zeros(1))
-        facs[0].append(lat.latency_prior())
+        for s in range(int(lat_seg.max()) + 1 if lat_seg.size else 0):
+            extra_values[0].insert(lat.D(s), np.zeros(1))
+            facs[0].append(lat.latency_prior(s))
     acc = _accelerations(log, seg, frame, Rs, ps) if cfg.estimate_gnss_latency else None
     n_pos = n_vel = 0
     for k in range(K):
@@ -404,7 +414,8 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         if j < 0:
             continue
         v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
-        recs = _gnss_factors(k, int(j), g, arm, v_arm, cfg, acc[k] if acc is not None else None)
+        recs = _gnss_factors(k, int(j), g, arm, v_arm, cfg, acc[k] if acc is not None else None,
+                             int(lat_seg[j]) if lat_seg is not None else 0)
         facs[k] += [r.factor for r in recs]
         records += recs
         n_pos += 1
@@ -423,5 +434,5 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
                         gnss_records=records, counters=counters, events=events,
-                        extra_values=extra_values, warnings=warnings,
+                        extra_values=extra_values, warnings=warnings, latency_segments=lat_seg,
                         standstills=tuple((s.t_start, s.t_end) for s in stills))

@@ -25,7 +25,7 @@ def _values(rng, tau=0.2):
     v = gtsam.Values()
     v.insert(X(3), gtsam.Pose3(gtsam.Rot3(frames.so3_exp(rng.normal(0, 0.7, 3))), rng.normal(0, 50, 3)))
     v.insert(V(3), rng.normal(0, 20, 3))
-    v.insert(lat.D, np.array([tau]))
+    v.insert(lat.D(0), np.array([tau]))
     return v
 
 
@@ -99,3 +99,44 @@ def test_latency_through_the_command_line(tmp_path):
     run = json.loads((tmp_path / "out" / "run.json").read_text())
     assert abs(run["values"]["gnss_latency_s"] - 0.2) <= 0.020
     assert any(w.startswith("GNSS latency") for w in run["warnings"])
+
+
+def test_fix_segments_break_every_segment_and_at_the_given_times():
+    t = np.arange(0.0, 50.0, 0.5)
+    seg = lat.fix_segments(t, 20.0, np.array([31.2]))
+    assert seg[0] == 0 and seg[-1] == 3 and np.all(np.diff(seg) >= 0)
+    assert t[seg == 1].min() == 20.0 and t[seg == 2].min() == 31.5 and t[seg == 3].min() == 40.0
+    np.testing.assert_array_equal(lat.fix_segments(t, np.inf, np.zeros(0)), 0)
+
+
+def _antenna_rmse(r, log) -> float:
+    from slamnav.eval.errors import nav_errors, rms
+    return float(rms(nav_errors(r.trajectory, log.truth).horizontal_m))
+
+
+@pytest.mark.slow
+def test_a_clock_jump_is_found_and_corrected_by_the_segment_latencies():
+    """Time tags +0.2 s from t = 61.3 s on (a receiver clock jump; the fixes carry the antenna of
+    0.2 s earlier): the batch estimate with segment latencies reports the step, recovers both
+    latencies within 20 ms, and its error against truth stays near the clean run's, while the
+    constant-latency model cannot follow."""
+    from slamnav.sim.nav_faults import shift_gnss_time
+    log = _flight(0.0)
+    jumped = log.replace(gnss=shift_gnss_time(log.gnss, 61.3, 0.2))
+    est = get_estimator("batch")
+    r = est.run(jumped, _cfg(estimate_gnss_latency=True))
+    steps = [w for w in r.diagnostics.warnings if "latency steps" in w]
+    assert len(steps) == 1, r.diagnostics.warnings
+    assert "near t=61.6 s" in steps[0]  # the first late fix: 61.4 s, tagged 61.6 s (5 Hz)
+    v = r.diagnostics.values
+    assert abs(v["gnss_latency_s"]) <= 0.02 and abs(v["gnss_latency_final_s"] - 0.2) <= 0.02
+    assert v["gnss_latency_steps"] == 1
+    tau = r.diagnostics.series["gnss_latency"]  # per segment: each near its regime's value
+    t_mid, val, sig = tau.t, tau.values[:, 0], tau.values[:, 1]
+    assert np.all(np.abs(val[t_mid < 61.3]) <= 4 * sig[t_mid < 61.3] + 0.01)
+    assert np.all(np.abs(val[t_mid > 61.6] - 0.2) <= 4 * sig[t_mid > 61.6] + 0.01)
+    clean = _antenna_rmse(est.run(log, _cfg(estimate_gnss_latency=True)), log)
+    single = _antenna_rmse(est.run(jumped, _cfg(estimate_gnss_latency=True,
+                                                gnss_latency_segment_s=np.inf)), log)
+    fixed = _antenna_rmse(r, log)
+    assert fixed <= 1.3 * clean + 0.02 and single > 1.5 * fixed, (clean, fixed, single)
