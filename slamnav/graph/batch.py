@@ -11,6 +11,7 @@ import gtsam
 import numpy as np
 
 from ..errors import EstimatorError
+from .covariance import SelectedMarginals
 from .keys import B, V, X, key_in_message
 from .output import KeyframeStates
 
@@ -140,25 +141,28 @@ def _note_failure(report: SolveReport, e: Exception, what: str) -> None:
     report.events.append(f"{what}: indeterminant near {var}")
 
 
-def marginals(graph, values, first: str, report: SolveReport):
-    """Marginal covariances of the solution: ``gtsam.Marginals`` (Cholesky), falling back to an
-    iSAM2 Bayes tree built with QR (same ``marginalCovariance``/``jointMarginalCovariance``
-    calls); None, with the reason in the report, when neither works. LM may have "converged" on
-    a graph that is not fully observable: this is where it shows."""
-    if first != "QR":
+def marginals(graph, values, first: str, report: SolveReport, groups=None):
+    """Marginal covariances of the solution for the ``groups`` of keys the outputs need (default:
+    every variable on its own), computed in one pass over the Bayes tree
+    (:class:`~slamnav.graph.covariance.SelectedMarginals`, the queries of ``gtsam.Marginals``):
+    Cholesky, falling back to QR; None, with the reason in the report, when neither works. LM
+    may have "converged" on a graph that is not fully observable: this is where it shows."""
+    if groups is None:
+        groups = [(int(k),) for k in values.keys()]
+    for fac in ([first] if first == "QR" else [first, "QR"]):
         try:
-            return gtsam.Marginals(graph, values)
+            return SelectedMarginals(graph, values, groups, fac)
         except RuntimeError as e:
             if not is_indeterminant(e):
                 raise
-            _note_failure(report, e, "Marginals CHOLESKY")
-    try:
-        return _qr_marginals(graph, values)
-    except RuntimeError as e:
-        if not is_indeterminant(e):
-            raise
-        _note_failure(report, e, "Marginals QR")
+            _note_failure(report, e, f"Marginals {fac}")
     return None
+
+
+def covariance_groups(cov_idx: np.ndarray, extra_keys=()) -> list[tuple[int, ...]]:
+    """The key groups the outputs read: [x, v, b] at each covariance keyframe, then each of
+    ``extra_keys`` (landmarks, the latency variable) on its own."""
+    return [(X(int(k)), V(int(k)), B(int(k))) for k in cov_idx] + [(int(k),) for k in extra_keys]
 
 
 def covariance_indices(kf_t: np.ndarray, interval_s: float) -> np.ndarray:

@@ -21,6 +21,7 @@ from ..types import FlightLog
 from . import batch as bt
 from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
+from .latency import D as D_LATENCY
 from .latency import latency_estimate, latency_warning
 from .landmark_factors import LandmarkBuilder, landmark_epochs
 from .output import OUTPUT_NOTE, to_trajectory
@@ -38,6 +39,21 @@ def _landmarks(log: FlightLog, config: SlamnavConfig):
     if not (config.graph.use_landmarks and log.landmarks):
         return None
     return LandmarkBuilder(log.landmarks, config.graph)
+
+
+def batch_landmarks(prob, lmb: LandmarkBuilder | None) -> tuple[gtsam.Values, list]:
+    """The initial values of the whole problem and the landmark factors of all keyframes (the
+    landmarks initialised as their sightings come, as online)."""
+    init = prob.initial_values()
+    lm_facs: list = []
+    if lmb is not None:
+        lmb.attach(prob)
+        for k in range(prob.n):
+            new_vals, facs = lmb.process(k, prob.init_R[k], prob.init_p[k])
+            for key, pt in new_vals.items():
+                init.insert(key, pt)
+            lm_facs += facs
+    return init, lm_facs
 
 
 def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
@@ -74,15 +90,7 @@ class BatchEstimator:
         lmb = _landmarks(log, config)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task)
-        init = prob.initial_values()
-        lm_facs = []
-        if lmb is not None:
-            lmb.attach(prob)
-            for k in range(prob.n):
-                new_vals, facs = lmb.process(k, prob.init_R[k], prob.init_p[k])
-                for key, pt in new_vals.items():
-                    init.insert(key, pt)
-                lm_facs += facs
+        init, lm_facs = batch_landmarks(prob, lmb)
         graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set())
         t_build = time.perf_counter() - wall0
         rep = bt.SolveReport()
@@ -90,14 +98,17 @@ class BatchEstimator:
             res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
             res, graph, outliers = _remove_outliers(prob, lm_facs, graph, res, cfg, rep)
         t_solve = time.perf_counter() - wall0 - t_build
-        with progress.task("graph: marginals", total=None, unit="kf") as task:
-            marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep)  # spinner
+        with progress.task("graph: marginals", total=None, unit="kf") as task:  # spinner
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
             cov_idx = bt.covariance_indices(prob.kf_t, cfg.landmark_covariance_interval_s if with_lm
                                             else cfg.covariance_interval_s)
+            extra = (lmb.landmark_keys(res) if lmb is not None else []) + \
+                ([D_LATENCY] if cfg.estimate_gnss_latency else [])
+            marg = bt.marginals(graph, res, rep.factorization or cfg.factorization, rep,
+                                bt.covariance_groups(cov_idx, extra))
             task.set_total(cov_idx.size if marg is not None else 0)
             states = bt.extract_states(res, prob.kf_t, marg, cov_idx if marg is not None else None,
-                                       rep, graph, joint=not with_lm, task=task)
+                                       rep, graph, joint=True, task=task)
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
         latency = {}
@@ -122,7 +133,7 @@ class BatchEstimator:
         values = {"factorization": rep.factorization, "final_error": rep.final_error,
                   "unobservable": ", ".join(sorted(set(rep.unobservable))),
                   "covariances": "none (marginals failed)" if marg is None else
-                  ("marginals, pose/velocity blocks" if with_lm else "marginals, joint pose-velocity"),
+                  "marginals, joint pose-velocity",
                   "time_build_s": t_build, "time_solve_s": t_solve, "time_marginals_s": t_marg,
                   "nav_frame": "local NED tangent frame at the first GNSS fix (n0)", **latency}
         events = [(float(t), s) for t, s in prob.events] + [(float(prob.kf_t[-1]), e) for e in rep.events]

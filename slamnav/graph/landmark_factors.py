@@ -168,6 +168,10 @@ class LandmarkBuilder:
         self.counters["landmark_obs_untriangulated"] = sum(len(v) for v in self.pending.values())
 
     # ------------------------------------------------------------------ results
+    def landmark_keys(self, values: gtsam.Values) -> list[int]:
+        """The keys of the landmarks in the solution (the map's rows)."""
+        return [key for _, key in sorted(self.initialized.items()) if values.exists(key)]
+
     def landmark_map(self, values: gtsam.Values, marg, frame) -> LandmarkMap | None:
         self.finish_counters()
         ids = sorted(j for j, key in self.initialized.items() if values.exists(key))

@@ -1,0 +1,77 @@
+"""Covariances of selected variables in one top-down pass over the Bayes tree
+(slamnav/graph/covariance.py) against gtsam's own ``Marginals`` queries on a landmark graph
+(dense separators, thousands of cliques) and on a plain trajectory graph; Cholesky and QR."""
+
+import gtsam
+import numpy as np
+import pytest
+
+from graph_simkit import simulate
+from slamnav.config import default_config
+from slamnav.graph import batch as bt
+from slamnav.graph.batch_outliers import without_fixes
+from slamnav.graph.covariance import SelectedMarginals
+from slamnav.graph.estimator import batch_landmarks
+from slamnav.graph.keys import B, V, X
+from slamnav.graph.landmark_factors import LandmarkBuilder, landmark_epochs
+from slamnav.graph.problem import build_problem
+from slamnav.imu_presets import preset
+
+
+def _solved(landmarks):
+    log = simulate(duration=25.0, rate=100.0, gnss_rate=5.0, add_noise=True,
+                   noise=preset("consumer-mems"), rng=np.random.default_rng(5),
+                   outages=[(8.0, 20.0)], landmarks=landmarks).without_truth()
+    cfg = default_config().graph
+    lmb = LandmarkBuilder(log.landmarks, cfg) if landmarks else None
+    prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None)
+    init, lm_facs = batch_landmarks(prob, lmb)
+    graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set())
+    res = bt.optimize(graph, init, "CHOLESKY", 30, bt.SolveReport())
+    return prob, lmb, graph, res
+
+
+@pytest.fixture(scope="module", params=[None, "range_bearing"])
+def solved(request):
+    return _solved(request.param)
+
+
+@pytest.mark.parametrize("factorization", ["CHOLESKY", "QR"])
+def test_blocks_equal_gtsam_marginals(solved, factorization):
+    prob, lmb, graph, res = solved
+    idx = np.array([0, prob.n // 3, prob.n // 2, prob.n - 1])
+    lm_keys = lmb.landmark_keys(res) if lmb is not None else []
+    if lmb is not None:
+        assert len(lm_keys) >= 5
+    sel = SelectedMarginals(graph, res, bt.covariance_groups(idx, lm_keys), factorization)
+    ref = gtsam.Marginals(graph, res)
+    for k in idx:
+        k = int(k)
+        want = ref.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k), B(k)])).fullMatrix()
+        got = sel.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k), B(k)])).fullMatrix()
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-12 * np.abs(want).max())
+        # a sub-group of a computed group, in another key order
+        np.testing.assert_allclose(sel.jointMarginalCovariance([V(k), X(k)]).fullMatrix(),
+                                   ref.jointMarginalCovariance(gtsam.KeyVector([V(k), X(k)])).fullMatrix(),
+                                   rtol=1e-6, atol=1e-12 * np.abs(want).max())
+    for key in lm_keys[:: max(1, len(lm_keys) // 15)]:
+        want = ref.marginalCovariance(key)
+        np.testing.assert_allclose(sel.marginalCovariance(key), want, rtol=1e-6,
+                                   atol=1e-12 * np.abs(want).max())
+
+
+def test_only_the_requested_blocks_are_answered(solved):
+    prob, _, graph, res = solved
+    sel = SelectedMarginals(graph, res, bt.covariance_groups(np.array([2])))
+    assert sel.marginalCovariance(B(2)).shape == (6, 6)
+    with pytest.raises(KeyError, match="key"):
+        sel.marginalCovariance(X(3))
+
+
+def test_batch_map_sigmas_come_from_the_selected_blocks():
+    prob, lmb, graph, res = _solved("range_bearing")
+    marg = bt.marginals(graph, res, "CHOLESKY", bt.SolveReport(),
+                        bt.covariance_groups(np.array([0]), lmb.landmark_keys(res)))
+    m = lmb.landmark_map(res, marg, prob.frame)
+    ref = lmb.landmark_map(res, gtsam.Marginals(graph, res), prob.frame)
+    np.testing.assert_allclose(m.sigma_n, ref.sigma_n, rtol=1e-6)
