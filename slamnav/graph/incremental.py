@@ -312,7 +312,8 @@ class IncrementalEstimator:
         series.update(gate_series(gate))
         counters["gnss_downweighted"] = downweighted(series)
         from ..estimator import TimeSeries
-        series["update_latency"] = TimeSeries(t=kf_t, values=lat, columns=("s",), unit="s")
+        # first: the recording's diagnostics view shows the first few series of a run
+        series = {"update_latency": TimeSeries(t=kf_t, values=lat, columns=("s",), unit="s"), **series}
         if kind == "isam2":
             note = (f"trajectory: {CAUSAL_NOTE}; extra 'smoothed': {OUTPUT_NOTE}; "
                     "causal covariances block-diagonal (pose, velocity)")
