@@ -275,15 +275,16 @@ class IncrementalEstimator:
             t_final = time.perf_counter() - wall0 - t_build - t_loop
             values["time_final_relinearizations_s"] = t_final
             rep = bt.SolveReport()
-            # the live Bayes tree (linearised within the relinearisation thresholds of ``res``)
-            # answers the marginal queries; extract_states falls back to a QR rebuild at ``res``
-            # if a query finds it indeterminant
-            marg = solver.s
+            # the marginals the outputs read, in one pass over one elimination of the graph at
+            # ``res`` (module covariance; iSAM2's own tree answers one query at a time, and a
+            # joint query passes the landmark clique at the root: 0.8 s each on survey_grid)
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
             cov_idx = bt.covariance_indices(kf_t, cfg.landmark_covariance_interval_s if with_lm
                                             else cfg.covariance_interval_s)
+            marg = bt.marginals(all_graph, res, cfg.factorization, rep, bt.covariance_groups(
+                cov_idx, lmb.landmark_keys(res) if lmb is not None else []))
             sm = bt.extract_states(res, kf_t, marg, cov_idx if marg is not None else None, rep,
-                                  all_graph, joint=not with_lm)
+                                   all_graph, joint=True)
             values["time_smoothed_marginals_s"] = time.perf_counter() - wall0 - t_build - t_loop - t_final
             extra["smoothed"] = to_trajectory(prob.frame, sm, prob.seg, log.imu, label="isam2-smoothed")
             if lmb is not None:
