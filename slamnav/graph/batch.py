@@ -11,7 +11,7 @@ import gtsam
 import numpy as np
 
 from ..errors import EstimatorError
-from .covariance import SelectedMarginals
+from .covariance import SelectedMarginals, gtsam_marginals
 from .keys import B, V, X, key_in_message
 from .output import KeyframeStates
 
@@ -126,11 +126,7 @@ def check_converged(iterations: int, error_start: float, error_end: float, dims:
 
 
 def _qr_marginals(graph, values):
-    p = gtsam.ISAM2Params()
-    p.setFactorization("QR")
-    isam = gtsam.ISAM2(p)
-    isam.update(graph, values)
-    return isam
+    return gtsam_marginals(graph, values, "QR")
 
 
 def _note_failure(report: SolveReport, e: Exception, what: str) -> None:

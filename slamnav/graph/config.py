@@ -124,7 +124,7 @@ class GraphConfig:
     unmodelled_accel_misalign_mrad: float = -1.0
     #: opt-in: estimate the IMU's scale factors and misalignments (an 18-vector per 10 s,
     #: chained; effective bias = slow bias + K u per interval, docs/graph.md) with the same prior
-    #: sigmas as above; batch and isam2 (not fixed-lag); excludes unmodelled_imu_errors
+    #: sigmas as above; batch, isam2 and fixed-lag; excludes unmodelled_imu_errors
     estimate_imu_scale_misalignment: bool = False
     #: opt-in: estimate one constant GNSS latency (s; a fix stamped t measured the antenna at
     #: t - latency) as a graph variable (batch only; docs/graph.md)

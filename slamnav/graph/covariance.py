@@ -224,6 +224,18 @@ def _selected_covariances(graph, values, groups, factorization):
     return out
 
 
+def gtsam_marginals(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factorization: str):
+    """gtsam's own per-query marginals: ``gtsam.Marginals`` (Cholesky), or the Bayes tree of an
+    iSAM2 built with QR (same ``marginalCovariance``/``jointMarginalCovariance`` calls)."""
+    if factorization != "QR":
+        return gtsam.Marginals(graph, values)
+    p = gtsam.ISAM2Params()
+    p.setFactorization("QR")
+    isam = gtsam.ISAM2(p)
+    isam.update(graph, values)
+    return isam
+
+
 @dataclass(frozen=True)
 class _Matrix:
     """What gtsam's joint queries return: ``.fullMatrix()``."""
@@ -243,15 +255,16 @@ class SelectedMarginals:
                  groups: Sequence[Sequence[int]], factorization: str = "CHOLESKY"):
         groups = [tuple(int(k) for k in g) for g in groups]
         covs = selected_covariances(graph, values, groups, factorization)
-        missing = [g for g, c in zip(groups, covs) if c is None]
-        singles = sorted({k for g in missing for k in g})
-        if singles:  # keys of a group in no common clique: their own blocks, no cross terms
-            covs += selected_covariances(graph, values, [(k,) for k in singles], factorization)
-            groups += [(k,) for k in singles]
+        missing = [i for i, c in enumerate(covs) if c is None]
+        if missing:  # keys of a group in no common clique (e.g. the last keyframe's effective
+            # bias of the IMU calibration, linked to its pose only through the slow bias):
+            # gtsam's exact joint query, one elimination each -- rare, so affordable
+            ref = gtsam_marginals(graph, values, factorization)
+            for i in missing:
+                covs[i] = ref.jointMarginalCovariance(gtsam.KeyVector(list(groups[i]))).fullMatrix()
         self._dims = _key_dims(values)
-        self._blocks = {g: c for g, c in zip(groups, covs) if c is not None}
+        self._blocks = dict(zip(groups, covs))
         self._home = {k: g for g in self._blocks for k in g}
-        self.groups_without_clique = len(missing)
 
     def jointMarginalCovariance(self, keys) -> _Matrix:  # noqa: N802 (gtsam's name)
         want = tuple(int(k) for k in keys)

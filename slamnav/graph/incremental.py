@@ -111,6 +111,18 @@ class _Solver:
         return c, cb
 
 
+#: symbols of the IMU calibration's variables (imu_calibration: slow bias c, chained kappa k)
+_CALIBRATION_CHRS = (ord("c"), ord("k"))
+
+
+def _calibration_stamps(g: gtsam.NonlinearFactorGraph, t: float) -> dict[int, float]:
+    """Fixed-lag time stamps of the calibration variables the keyframe's factors ``g`` reach:
+    a variable is stamped again whenever a new factor uses it (the scale/misalignment vector of
+    a 10 s segment by each keyframe of it), so the smoother marginalises it only once the lag
+    has passed its last use, as it does a keyframe's state."""
+    return {int(key): t for key in g.keyVector() if gtsam.Symbol(key).chr() in _CALIBRATION_CHRS}
+
+
 class IncrementalEstimator:
     def __init__(self, name: str):
         self.name = name
@@ -120,9 +132,6 @@ class IncrementalEstimator:
         log = log.without_truth()
         cfg = config.graph
         kind = "isam2" if self.name == "isam2" else "fixed-lag"
-        if kind == "fixed-lag" and cfg.estimate_imu_scale_misalignment:
-            raise EstimatorError("fixed-lag cannot estimate the IMU scale factors/misalignments "
-                                 "(a variable shared by every keyframe); use batch or isam2")
         if cfg.estimate_gnss_latency:
             raise EstimatorError("the GNSS latency is estimated by batch only (a variable shared "
                                  "by every GNSS factor)")
@@ -181,7 +190,10 @@ class IncrementalEstimator:
                 stamps = {X(k): float(kf_t[k]), V(k): float(kf_t[k]), B(k): float(kf_t[k])}
                 if prob.extra_values:  # variables of the estimated IMU scale/misalignment
                     vals.insert(prob.extra_values[k])
-                    stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
+                    if kind == "fixed-lag":
+                        stamps.update(_calibration_stamps(g, float(kf_t[k])))
+                    else:
+                        stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
                 if lmb is not None:
                     new_l, lf = lmb.process(k, R, p)
                     if kind == "fixed-lag":

@@ -9,7 +9,7 @@ import pytest
 
 from graph_simkit import pos_error_m, simulate
 from slamnav.config import default_config
-from slamnav.errors import ConfigError, EstimatorError
+from slamnav.errors import ConfigError
 from slamnav.graph import imu_calibration as ic
 from slamnav.graph.config import GraphConfig
 from slamnav.graph.estimator import make_estimator
@@ -109,18 +109,35 @@ def test_estimated_scale_misalignment_is_consistent():
     assert np.mean(nees) > chi2.ppf(0.001, 18 * 3) / 3
 
 
-def test_isam2_smoothed_matches_batch_and_fixed_lag_refuses():
+@pytest.fixture(scope="module")
+def calibrated_runs():
     log, _ = _log_with_scale_errors(np.random.default_rng(6), duration=30.0)
     cfg = _cfg(estimate_imu_scale_misalignment=True, **_MIS_MRAD)
-    rb = make_estimator("batch").run(log, cfg, Progress())
+    return log, cfg, make_estimator("batch").run(log, cfg, Progress())
+
+
+def test_isam2_smoothed_matches_batch(calibrated_runs):
+    log, cfg, rb = calibrated_runs
     ri = make_estimator("isam2").run(log, cfg, Progress())
     assert rb.diagnostics.counters["solver_fallbacks"] == 0
     d = np.linalg.norm(pos_error_m(ri.extra_trajectories["smoothed"], rb.trajectory), axis=1)
     assert np.max(d) < 0.01
     e = np.linalg.norm(pos_error_m(rb.trajectory, log.truth), axis=1)
     assert np.sqrt(np.mean(e**2)) < 0.05  # cm-level GNSS of the tiny simulator
-    with pytest.raises(EstimatorError, match="fixed-lag"):
-        make_estimator("fixed-lag").run(log, cfg, Progress())
+
+
+def test_fixed_lag_estimates_it_across_segments(calibrated_runs):
+    """The default 5 s lag is shorter than one 10 s segment of the chained scale/misalignment
+    vector: each segment's vector is kept while keyframes use it and marginalised after (a
+    variable marginalised while still in use is a gtsam error). The lag-smoothed trajectory
+    keeps the batch solution's accuracy, with a lag longer than the flight too."""
+    log, cfg, rb = calibrated_runs
+    rms_b = np.sqrt(np.mean(np.sum(pos_error_m(rb.trajectory, log.truth) ** 2, axis=1)))
+    for lag in (5.0, 60.0):
+        c = dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, fixed_lag_s=lag))
+        rf = make_estimator("fixed-lag").run(log, c, Progress())
+        rms = np.sqrt(np.mean(np.sum(pos_error_m(rf.trajectory, log.truth) ** 2, axis=1)))
+        assert rms < 1.5 * rms_b + 0.01, (lag, rms, rms_b)
 
 
 def test_config_excludes_widening_and_estimation_together():
