@@ -20,13 +20,15 @@ import time
 
 import numpy as np
 
+from slamnav.chi2 import chi2_ppf
 from slamnav.config import default_config
 from slamnav.estimator import get_estimator
 from slamnav.eval.errors import nav_errors
 from slamnav.progress import Progress
 from slamnav.sim import load_scenario, scenario_path, simulate
 
-MODELS = {"off": {}, "widen": {"unmodelled_imu_errors": True},
+MODELS = {"off": {"estimate_imu_scale_misalignment": False},
+          "widen": {"estimate_imu_scale_misalignment": False, "unmodelled_imu_errors": True},
           "estimate": {"estimate_imu_scale_misalignment": True}}
 BLOCKS = {"full": slice(0, 9), "pos": slice(0, 3), "vel": slice(3, 6), "att": slice(6, 9)}
 
@@ -43,6 +45,9 @@ def block_nees(tr, truth) -> dict[str, float]:
         out[name] = float(np.mean(np.sum(e[:, sl] * x, axis=1)))
     for i, ax in enumerate("NED"):
         out[f"att{ax}"] = float(np.mean(e[:, 6 + i] ** 2 / P[:, 6 + i, 6 + i]))
+    full = np.sum(e * np.linalg.solve(P, e[..., None])[..., 0], axis=1)
+    lo, hi = chi2_ppf(0.025, 9), chi2_ppf(0.975, 9)
+    out["in95"] = float(np.mean((full >= lo) & (full <= hi)))  # share of epochs in the 95 % band
     out["rms3d"] = float(np.sqrt(np.mean(np.sum(err.dp_n**2, axis=1))))
     return out
 
