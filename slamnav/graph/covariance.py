@@ -104,7 +104,7 @@ def _gather(S: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return S.take(idx, axis=0).take(idx, axis=1)
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Joint:
     """A clique's joint covariance over its keys (frontals, separator) and where each key is."""
     S: np.ndarray
@@ -178,7 +178,7 @@ def selected_covariances(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values
                          ) -> list[np.ndarray | None]:
     """Joint marginal covariance of each group of keys (rows/columns in the group's key order,
     each key's tangent dimensions), at the linearisation point ``values``. None for a group
-    whose keys share no clique (the caller asks per key then). Raises gtsam's
+    whose keys share no clique (:class:`SelectedMarginals` asks gtsam then). Raises gtsam's
     indeterminant-system error on an unobservable graph, like ``gtsam.Marginals``.
 
     The pass is thousands of small products: one BLAS thread (threadpoolctl) runs it ~5x
