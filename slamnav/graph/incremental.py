@@ -111,6 +111,18 @@ class _Solver:
         return c, cb
 
 
+#: symbols of the IMU calibration's variables (imu_calibration: slow bias c, chained kappa k)
+_CALIBRATION_CHRS = (ord("c"), ord("k"))
+
+
+def _calibration_stamps(g: gtsam.NonlinearFactorGraph, t: float) -> dict[int, float]:
+    """Fixed-lag time stamps of the calibration variables the keyframe's factors ``g`` reach:
+    a variable is stamped again whenever a new factor uses it (the scale/misalignment vector of
+    a 10 s segment by each keyframe of it), so the smoother marginalises it only once the lag
+    has passed its last use, as it does a keyframe's state."""
+    return {int(key): t for key in g.keyVector() if gtsam.Symbol(key).chr() in _CALIBRATION_CHRS}
+
+
 class IncrementalEstimator:
     def __init__(self, name: str):
         self.name = name
@@ -120,9 +132,6 @@ class IncrementalEstimator:
         log = log.without_truth()
         cfg = config.graph
         kind = "isam2" if self.name == "isam2" else "fixed-lag"
-        if kind == "fixed-lag" and cfg.estimate_imu_scale_misalignment:
-            raise EstimatorError("fixed-lag cannot estimate the IMU scale factors/misalignments "
-                                 "(a variable shared by every keyframe); use batch or isam2")
         if cfg.estimate_gnss_latency:
             raise EstimatorError("the GNSS latency is estimated by batch only (a variable shared "
                                  "by every GNSS factor)")
@@ -181,7 +190,10 @@ class IncrementalEstimator:
                 stamps = {X(k): float(kf_t[k]), V(k): float(kf_t[k]), B(k): float(kf_t[k])}
                 if prob.extra_values:  # variables of the estimated IMU scale/misalignment
                     vals.insert(prob.extra_values[k])
-                    stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
+                    if kind == "fixed-lag":
+                        stamps.update(_calibration_stamps(g, float(kf_t[k])))
+                    else:
+                        stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
                 if lmb is not None:
                     new_l, lf = lmb.process(k, R, p)
                     if kind == "fixed-lag":
@@ -275,15 +287,16 @@ class IncrementalEstimator:
             t_final = time.perf_counter() - wall0 - t_build - t_loop
             values["time_final_relinearizations_s"] = t_final
             rep = bt.SolveReport()
-            # the live Bayes tree (linearised within the relinearisation thresholds of ``res``)
-            # answers the marginal queries; extract_states falls back to a QR rebuild at ``res``
-            # if a query finds it indeterminant
-            marg = solver.s
+            # the marginals the outputs read, in one pass over one elimination of the graph at
+            # ``res`` (module covariance; iSAM2's own tree answers one query at a time, and a
+            # joint query passes the landmark clique at the root: 0.8 s each on survey_grid)
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
             cov_idx = bt.covariance_indices(kf_t, cfg.landmark_covariance_interval_s if with_lm
                                             else cfg.covariance_interval_s)
+            marg = bt.marginals(all_graph, res, cfg.factorization, rep, bt.covariance_groups(
+                cov_idx, lmb.landmark_keys(res) if lmb is not None else []))
             sm = bt.extract_states(res, kf_t, marg, cov_idx if marg is not None else None, rep,
-                                  all_graph, joint=not with_lm)
+                                   all_graph, joint=True)
             values["time_smoothed_marginals_s"] = time.perf_counter() - wall0 - t_build - t_loop - t_final
             extra["smoothed"] = to_trajectory(prob.frame, sm, prob.seg, log.imu, label="isam2-smoothed")
             if lmb is not None:
@@ -312,7 +325,8 @@ class IncrementalEstimator:
         series.update(gate_series(gate))
         counters["gnss_downweighted"] = downweighted(series)
         from ..estimator import TimeSeries
-        series["update_latency"] = TimeSeries(t=kf_t, values=lat, columns=("s",), unit="s")
+        # first: the recording's diagnostics view shows the first few series of a run
+        series = {"update_latency": TimeSeries(t=kf_t, values=lat, columns=("s",), unit="s"), **series}
         if kind == "isam2":
             note = (f"trajectory: {CAUSAL_NOTE}; extra 'smoothed': {OUTPUT_NOTE}; "
                     "causal covariances block-diagonal (pose, velocity)")

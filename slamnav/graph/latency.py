@@ -41,6 +41,11 @@ def D(s: int = 0) -> int:
     return gtsam.symbol("d", s)
 
 
+def latency_keys(fix_seg: np.ndarray) -> tuple[int, ...]:
+    """The latency variables of the segments ``fix_seg`` numbers."""
+    return tuple(D(s) for s in range(int(fix_seg.max()) + 1 if fix_seg.size else 0))
+
+
 def latency_prior(s: int = 0) -> gtsam.NonlinearFactor:
     return gtsam.PriorFactorVector(D(s), np.zeros(1), gtsam.noiseModel.Isotropic.Sigma(1, LATENCY_PRIOR_S))
 
@@ -195,9 +200,7 @@ def retag(g, shift_s: np.ndarray):
 def _joint_covariance(marginals, S: int) -> np.ndarray | None:
     if marginals is None or S == 0:
         return None
-    keys = gtsam.KeyVector()
-    for s in range(S):
-        keys.append(D(s))
+    keys = gtsam.KeyVector([D(s) for s in range(S)])
     try:
         return np.asarray(marginals.jointMarginalCovariance(keys).fullMatrix())
     except RuntimeError:
