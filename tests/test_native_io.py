@@ -166,3 +166,35 @@ def test_trajectory_csv_blank_lines_are_tolerated(tmp_path):
     p.write_text(p.read_text() + "\n\n")
     back = read_trajectory_csv(p)
     np.testing.assert_array_equal(back.vel_n, tr.vel_n)
+
+
+def _with_aircraft_sensors(log, rng):
+    from slamnav.types import AirspeedSamples, BaroSamples, MagSamples
+    t0, t1 = log.t_span
+    t = np.linspace(t0, t1, 17)
+    n = t.size
+    onboard, _ = _traj(n)
+    return log.replace(
+        baro=BaroSamples(t, rng.normal(300.0, 5.0, n), np.full(n, 0.5)),
+        mag=MagSamples(t, rng.normal(0.0, 0.3, (n, 3)), np.full((n, 3), 2e-3)),
+        airspeed=AirspeedSamples(t, rng.uniform(15, 30, n), np.full(n, 0.3)),
+        onboard=onboard.replace(t=t, label="px4-ekf2"))
+
+
+def test_aircraft_sensors_and_onboard_round_trip_bit_exact(tiny_log, tmp_path, rng):
+    log = _with_aircraft_sensors(tiny_log, rng)
+    back = native.read_flightlog(native.write_flightlog(log, tmp_path / "f.h5"))
+    for name, fields in (("baro", ("t", "height_m", "sigma_m")), ("mag", ("t", "field_b", "sigma")),
+                         ("airspeed", ("t", "tas_mps", "sigma_mps"))):
+        for k in fields:
+            assert _arrays_equal(getattr(getattr(back, name), k), getattr(getattr(log, name), k)), k
+    for f in dataclasses.fields(log.onboard):
+        va, vb = getattr(back.onboard, f.name), getattr(log.onboard, f.name)
+        assert (_arrays_equal(va, vb) if isinstance(vb, np.ndarray) or vb is None else va == vb), f.name
+
+
+def test_log_without_aircraft_sensors_loads_them_as_none(tiny_log, tmp_path):
+    back = native.read_flightlog(native.write_flightlog(tiny_log, tmp_path / "f.h5"))
+    assert (back.baro, back.mag, back.airspeed, back.onboard) == (None, None, None, None)
+    with h5py.File(tmp_path / "f.h5", "r") as f:
+        assert not {"baro", "mag", "airspeed", "onboard"} & set(f)

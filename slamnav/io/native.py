@@ -2,7 +2,9 @@
 
 Layout (format ``slamnav-flightlog``, version 1): root attributes ``format`` and
 ``format_version``; groups ``meta``, ``imu``, ``gnss``, ``landmarks/<i>``, ``truth``,
-``landmarks_truth``; the drawn IMU errors as a JSON attribute. Arrays are stored as float64/int64
+``landmarks_truth``; the optional aircraft-sensor groups ``baro``, ``mag``, ``airspeed`` and the
+autopilot's estimate ``onboard`` (a trajectory, stored as ``truth`` is; files without them load
+unchanged); the drawn IMU errors as a JSON attribute. Arrays are stored as float64/int64
 without compression filters that could alter them, so a round trip is bit-exact. Writes are atomic.
 """
 
@@ -16,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FormatVersionError, LogFormatError
-from ..types import (FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples, LandmarkMap,
-                     LandmarkObs, LandmarkSensorSpec, Trajectory)
+from ..types import (AirspeedSamples, BaroSamples, FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec,
+                     ImuSamples, LandmarkMap, LandmarkObs, LandmarkSensorSpec, MagSamples,
+                     Trajectory)
 from .atomic import atomic_path
 
 FORMAT_NAME = "slamnav-flightlog"
@@ -45,6 +48,35 @@ def _read_traj(group) -> Trajectory:
     kw = {f: group[f][()] for f in _TRAJ_ARRAYS if f in group}
     return Trajectory(label=str(group.attrs.get("label", "")),
                       partial=bool(group.attrs.get("partial", False)), **kw)
+
+
+#: optional scalar/vector sensor streams: group name -> (type, its array fields in order)
+_SENSOR_STREAMS = {
+    "baro": (BaroSamples, ("t", "height_m", "sigma_m")),
+    "mag": (MagSamples, ("t", "field_b", "sigma")),
+    "airspeed": (AirspeedSamples, ("t", "tas_mps", "sigma_mps")),
+}
+
+
+def _write_sensors(f, log: FlightLog) -> None:
+    for name, (_, fields) in _SENSOR_STREAMS.items():
+        s = getattr(log, name)
+        if s is not None:
+            g = f.create_group(name)
+            for k in fields:
+                _put(g, k, getattr(s, k))
+    if log.onboard is not None:
+        _write_traj(f.create_group("onboard"), log.onboard)
+
+
+def _read_sensors(f) -> dict:
+    out = {}
+    for name, (cls, fields) in _SENSOR_STREAMS.items():
+        if name in f:
+            out[name] = cls(*(f[name][k][()] for k in fields))
+    if "onboard" in f:
+        out["onboard"] = _read_traj(f["onboard"])
+    return out
 
 
 def write_flightlog(log: FlightLog, path: str | Path) -> Path:
@@ -92,6 +124,7 @@ def write_flightlog(log: FlightLog, path: str | Path) -> Path:
                 for k in ("landmark_id", "lla", "sigma_n", "cov_n"):
                     if getattr(lm, k) is not None:
                         _put(g, k, getattr(lm, k))
+            _write_sensors(f, log)
             if log.imu_errors_truth is not None:
                 f.attrs["imu_errors_truth"] = json.dumps(log.imu_errors_truth)
     return path
@@ -148,10 +181,11 @@ def read_flightlog(path: str | Path) -> FlightLog:
                 g = f["landmarks_truth"]
                 lmt = LandmarkMap(**{k: g[k][()] for k in ("landmark_id", "lla", "sigma_n", "cov_n") if k in g})
             iet = json.loads(f.attrs["imu_errors_truth"]) if "imu_errors_truth" in f.attrs else None
+            sensors = _read_sensors(f)
         except KeyError as e:
             raise LogFormatError(f"native log is missing {e}", path=path) from None
     return FlightLog(meta=meta, imu=imu, gnss=gnss, landmarks=tuple(lms), truth=truth,
-                     landmarks_truth=lmt, imu_errors_truth=iet)
+                     landmarks_truth=lmt, imu_errors_truth=iet, **sensors)
 
 
 def is_native_log(path: str | Path) -> bool:
