@@ -38,7 +38,7 @@ def test_package_data_cover_every_shipped_file():
 
 def test_source_tree_reads_its_own_datasets():
     assert datasets_dir() == REPO / "datasets"
-    assert {"paper_uav", "demo_mapping"} <= set(scenario_names())
+    assert {"paper_uav", "demo_mapping", "gnss_denied"} <= set(scenario_names())
     assert walk_manifest() == REPO / "datasets" / "real" / "rtklib_walk_0827" / "flight.toml"
     assert (walk_manifest().parent / "LICENSE").is_file()
 

@@ -3,7 +3,8 @@
 
 A scenario describes a flight plan (``[start]``, ``[airframe]``, ``[[segment]]`` ...), the IMU
 (``[imu]``, ``[imu.errors]``), the GNSS receiver (``[gnss]``) and the landmark field and sensors
-(``[landmarks]``, ``[[landmarks.sensor]]``). The full reference is ``docs/simulator.md``.
+(``[landmarks]``, ``[[landmarks.sensor]]``), the aircraft sensors ``[baro]``, ``[mag]``,
+``[airspeed]`` and the wind ``[wind]`` (optional). The full reference is ``docs/simulator.md``.
 
 :func:`~slamnav.sim.scenario_io.load_scenario` rejects unknown keys (via :func:`slamnav.configtools.from_dict`) and
 impossible values (negative rates, outages outside the flight, turns beyond the load limit, ...)
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from ..resources import datasets_dir
+from .aircraft_specs import AirspeedSpec, BaroSpec, MagSpec, WindSpec
 
 #: the folder of the shipped scenarios (kept for callers of the old name; :mod:`slamnav.resources`)
 DATASETS_DIR = datasets_dir()
@@ -199,6 +201,11 @@ class Scenario:
     gnss: GnssSpec = field(default_factory=GnssSpec)
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
     landmarks: LandmarksSpec = field(default_factory=LandmarksSpec)
+    #: aircraft sensors and the wind (:mod:`slamnav.sim.aircraft_specs`); None: not carried
+    baro: BaroSpec | None = None
+    mag: MagSpec | None = None
+    airspeed: AirspeedSpec | None = None
+    wind: WindSpec | None = None
     #: the TOML text this came from (set by the loader, not a file key)
     toml_text: str = ""
     source: str = ""

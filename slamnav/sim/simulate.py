@@ -27,11 +27,13 @@ from . import imu_errors
 from .dynamics import fly, start_lla
 from .gnss import simulate_gnss
 from .imu_synth import ideal_imu
+from .aircraft import simulate_aircraft_sensors
 from .landmarks import make_field, observe
 from .scenario import Scenario
 from .scenario_io import load_scenario, scenario_path
 from .truth import TruthModel
 from .validate import validate_scenario
+from .wind import make_wind
 
 log = logging.getLogger(__name__)
 CHUNK = 100_000
@@ -52,6 +54,7 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
         t_end = float(duration_s)
     root = np.random.default_rng(seed)
     rng_imu, rng_gnss, rng_field, rng_sensors = root.spawn(4)
+    rng_aircraft = root.spawn(4)  # baro, mag, airspeed, wind: after the four above, unchanged
     imu = scenario.imu
     dt = 1.0 / imu.rate_hz
     n = int(math.floor(t_end * imu.rate_hz + 1e-9)) + 1
@@ -60,7 +63,9 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
         knots = fly(scenario, plan)
         task.advance(1)
         lla0 = start_lla(scenario)
-        truth_model = TruthModel(knots, lla0, t)
+        wind = (make_wind(scenario.wind, t_end + 1.0, scenario.start.speed_mps, rng_aircraft[3])
+                if scenario.wind is not None else None)
+        truth_model = TruthModel(knots, lla0, t, wind)
         task.advance(1)
     mag = imu_errors.magnitudes(imu)
     drawn = imu_errors.draw(mag, rng_imu)
@@ -114,6 +119,8 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
             for cfg, r in zip(lms.sensor, rng_sensors.spawn(len(lms.sensor))):
                 obs.append(observe(cfg, lm_truth, truth_model, t_end, lla0, r))
                 task.advance(1)
+    sensors, sensor_truth = simulate_aircraft_sensors(scenario, truth_model, t_end,
+                                                      rng_aircraft[:3])
     noise = imu_errors.belief(imu, mag)
     meta = FlightMeta(
         name=scenario.name, imu_noise=noise, lever_arm_b=np.asarray(scenario.gnss.lever_arm_m),
@@ -126,7 +133,8 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
              n, 0 if gnss is None else len(gnss), sum(len(o) for o in obs))
     return FlightLog(meta=meta, imu=samples, gnss=gnss, landmarks=tuple(obs), truth=truth,
                      landmarks_truth=lm_truth,
-                     imu_errors_truth=imu_errors.truth_dict(imu, mag, drawn))
+                     imu_errors_truth={**imu_errors.truth_dict(imu, mag, drawn), **sensor_truth},
+                     **sensors)
 
 
 def write_simulation(log_: FlightLog, out_dir) -> dict[str, Path]:

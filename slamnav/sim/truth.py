@@ -4,7 +4,8 @@ Speed ``V``, heading ``psi``, flight-path angle ``gamma`` and roll ``phi`` are q
 interpolating B-splines through the knots of :mod:`slamnav.sim.dynamics` (C4, so the rates and
 accelerations the IMU synthesis needs are exact analytic derivatives). The body has no sideslip
 and no angle of attack: yaw = ``psi``, pitch = ``gamma``, so ``R_nb = Rz(psi) Ry(gamma) Rx(phi)``
-and ``v_n = V [cos g cos psi, cos g sin psi, -sin g]``.
+and ``v_air_n = V [cos g cos psi, cos g sin psi, -sin g]``, the velocity relative to the air;
+the ground velocity ``v_n`` adds the wind (:mod:`slamnav.sim.wind`; none by default).
 
 Position is the integral of ``geo.lla_rates(v_n)`` on the IMU time grid by composite Simpson
 (velocities at the grid points and midpoints; local error O(dt^5)); between grid points it is
@@ -40,7 +41,11 @@ class TruthState:
 
 
 class TruthModel:
-    def __init__(self, knots: KnotTrack, lla0, t_grid: np.ndarray):
+    """``wind`` (a :class:`~slamnav.sim.wind.WindField`, optional): the path is flown in the
+    air mass, the ground velocity is the air velocity plus the wind."""
+
+    def __init__(self, knots: KnotTrack, lla0, t_grid: np.ndarray, wind=None):
+        self.wind = wind
         ys = (knots.speed, knots.heading, knots.gamma, knots.roll)
         self._spl = [make_interp_spline(knots.t, y, k=5) for y in ys]
         self._dspl = [s.derivative() for s in self._spl]
@@ -60,9 +65,19 @@ class TruthModel:
         return val, der
 
     def velocity(self, t):
-        """NED velocity and acceleration (m/s, m/s^2) at ``t``."""
+        """NED ground velocity and acceleration (m/s, m/s^2) at ``t``."""
         val, der = self.path(t)
-        return _velocity(val, der)
+        return self._ground(t, *_velocity(val, der))
+
+    def air_velocity(self, t) -> np.ndarray:
+        """NED velocity relative to the air mass (m/s) at ``t``."""
+        return _velocity(*self.path(t))[0]
+
+    def _ground(self, t, v_air, a_air):
+        if self.wind is None:
+            return v_air, a_air
+        w, dw = self.wind.at(t)
+        return v_air + w, a_air + dw
 
     def _integrate_position(self, lla0):
         t = self.t_grid
@@ -99,7 +114,7 @@ class TruthModel:
         if t.size and (t.min() < self.t_min - 1e-9 or t.max() > self.t_max + 1e-9):
             raise ValueError(f"truth evaluated outside [{self.t_min}, {self.t_max}] s")
         val, der = self.path(t)
-        v_n, a_n = _velocity(val, der)
+        v_n, a_n = self._ground(t, *_velocity(val, der))
         lla = self.lla_grid[on_grid] if on_grid is not None else self.position(t)
         roll, pitch, yaw = val[:, 3], val[:, 2], val[:, 1]
         droll, dpitch, dyaw = der[:, 3], der[:, 2], der[:, 1]

@@ -155,4 +155,24 @@ def validate_scenario(sc: Scenario):
             raise ConfigError("must be within (0, 1]", source=src, key=f"{key}.detection_prob")
     _pos(sc.terrain.wavelength_m, "terrain.wavelength_m", src)
     _pos(sc.terrain.amplitude_m, "terrain.amplitude_m", src, zero=True)
+    _aircraft(sc, src)
     return plan
+
+
+def _aircraft(sc: Scenario, src) -> None:
+    """The aircraft sensors (presets, figures, rates up to the IMU's) and the wind."""
+    from .aircraft_specs import resolve
+    for name in ("baro", "mag", "airspeed"):
+        spec = getattr(sc, name)
+        if spec is not None and resolve(spec, src).rate_hz > sc.imu.rate_hz:
+            raise ConfigError("must not exceed imu.rate_hz", source=src, key=f"{name}.rate_hz")
+    w = sc.wind
+    if w is not None:
+        for k in ("north_mps", "east_mps"):
+            if not math.isfinite(getattr(w, k)):
+                raise ConfigError("must be finite", source=src, key=f"wind.{k}")
+        _pos(w.gust_sigma_mps, "wind.gust_sigma_mps", src, zero=True)
+        _pos(w.gust_length_m, "wind.gust_length_m", src)
+        if math.hypot(w.north_mps, w.east_mps) + 3 * w.gust_sigma_mps >= sc.airframe.min_speed_mps:
+            raise ConfigError("the wind (mean + 3 sigma gusts) must stay below "
+                              "airframe.min_speed_mps", source=src, key="wind")
