@@ -128,7 +128,8 @@ def run(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate fold
         estimator: str = typer.Option(..., "--estimator", "-e", help="ekf | ekf-rts | batch | isam2 | fixed-lag"),
         out: Path = typer.Option(..., "--out", help="Output folder."),
         config: Optional[Path] = typer.Option(None, "--config", help="Configuration TOML (see dump-config)."),
-        rerun: Optional[Path] = typer.Option(None, "--rerun", help="Also write a rerun recording (.rrd).")):
+        rerun: Optional[Path] = typer.Option(None, "--rerun", help="Also write a rerun recording (.rrd)."),
+        ignore_sensor: List[str] = typer.Option([], "--ignore-sensor", help="Hide a stream from the estimator (repeatable): baro, mag, airspeed, gnss-velocity.")):
     """Run one estimator on a log and write trajectory.csv, run.json, metrics.json, map.*."""
     from .estimator import REGISTRY
     from .errors import UnknownEstimatorError
@@ -136,7 +137,8 @@ def run(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate fold
         raise UnknownEstimatorError(f"unknown estimator {estimator!r}; choose one of: {', '.join(REGISTRY)}")
     cfg = _config(config)
     from .pipeline import run_path_to_dir
-    s = run_path_to_dir(log, estimator, out, cfg, progress=_progress(), rerun_path=rerun)
+    s = run_path_to_dir(log, estimator, out, cfg, progress=_progress(), rerun_path=rerun,
+                        ignore_sensors=ignore_sensor)
     typer.echo(f"{estimator}: {s.wall_s:.2f} s; outputs in {s.out_dir}")
     if s.warnings:
         typer.echo(f"slamnav: {len(s.warnings)} warning(s), listed in {s.out_dir / 'run.json'}:",

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
+from .aircraft_config import AircraftConfig
 from .configtools import dumps_toml, from_dict, load_toml, loads_toml, located, to_dict
 from .errors import ConfigError
 from .ekf.config import EkfConfig
@@ -30,6 +31,7 @@ class SlamnavConfig:
     output: OutputConfig = field(default_factory=OutputConfig)
     ekf: EkfConfig = field(default_factory=EkfConfig)
     graph: GraphConfig = field(default_factory=GraphConfig)
+    aircraft: AircraftConfig = field(default_factory=AircraftConfig)
 
 
 def default_config() -> SlamnavConfig:

@@ -42,6 +42,7 @@ from .io.run_dir import (RUN_JSON, RunFolder, commit_run_folder, discard_run_fol
 from .io.trajectory_csv import write_trajectory_csv
 from .progress import NULL_PROGRESS, Progress
 from .runwarnings import collect_warnings, merge_warnings
+from .sensor_selection import check_sensor_names, without_sensors
 from .types import FlightLog, Trajectory
 
 log_ = logging.getLogger(__name__)
@@ -119,8 +120,10 @@ def write_json(path: Path, data: dict) -> None:
 def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: SlamnavConfig, *,
                    log_path: str | Path | None = None, progress: Progress = NULL_PROGRESS,
                    rerun_path: str | Path | None = None, folder: RunFolder | None = None,
-                   load_warnings: Sequence[str] = (), timings_s: dict | None = None) -> RunSummary:
-    """Run ``estimator`` on ``log`` (without its truth) and write the output folder.
+                   load_warnings: Sequence[str] = (), timings_s: dict | None = None,
+                   ignore_sensors: Sequence[str] = ()) -> RunSummary:
+    """Run ``estimator`` on ``log`` (without its truth and the streams ``ignore_sensors``,
+    :mod:`slamnav.sensor_selection`) and write the output folder.
 
     The folder is checked and staged first (:mod:`slamnav.io.run_dir`; ``folder`` when the caller
     already opened it) and swapped in only when the whole run is written: a failed or
@@ -134,7 +137,8 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         with collect_warnings() as logged:
             est = get_estimator(estimator)
             t_start, cpu_start = time.perf_counter(), time.process_time()
-            result = est.run(log.without_truth(), config, progress)
+            seen = without_sensors(log, ignore_sensors).without_truth()
+            result = est.run(seen, config, progress)
             wall, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
             t_write = time.perf_counter()
             with output_errors(rf.out):
@@ -145,6 +149,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
                                   [str(rec_error)] if rec_error else [])
         run = _run_record(log, estimator, result, config, log_path, (wall, cpu, timings), files,
                           warnings)
+        run["ignored_sensors"] = list(check_sensor_names(ignore_sensors))
         with output_errors(rf.out):
             write_json(rf.staging / RUN_JSON, run)
         commit_run_folder(rf)
@@ -252,11 +257,13 @@ def outputs_complete(out_dir: str | Path) -> bool:
 
 def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
                     config: SlamnavConfig, *, progress: Progress = NULL_PROGRESS,
-                    rerun_path: str | Path | None = None) -> RunSummary:
+                    rerun_path: str | Path | None = None,
+                    ignore_sensors: Sequence[str] = ()) -> RunSummary:
     """``load_log`` + ``run_log_to_dir`` (what ``slamnav run`` and the batch workers do). The
     outputs are checked before the log is loaded."""
     if rerun_path is None and config.output.rerun:
         rerun_path = Path(out_dir) / "run.rrd"
+    check_sensor_names(ignore_sensors)
     rf = open_run_folder(out_dir, rerun_path)
     try:
         t0 = time.perf_counter()
@@ -275,7 +282,7 @@ def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
         raise
     return run_log_to_dir(log, estimator, out_dir, config, log_path=lp, progress=progress,
                           rerun_path=rerun_path, folder=rf, load_warnings=load_warnings,
-                          timings_s=timings)
+                          timings_s=timings, ignore_sensors=ignore_sensors)
 
 
 __all__ = ["RunSummary", "load_log", "run_log_to_dir", "run_path_to_dir", "outputs_complete",

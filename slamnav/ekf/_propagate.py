@@ -66,7 +66,7 @@ def _cov_step(nav, P, Phi_seg, T, SR, SRw, SRf, M1, M2, M3, par_index, decay, qc
                 F[3 + i, col] = SR[i, a] / T
             elif kind == 3:
                 F[3 + i, col] = SRf[i, a] / T
-            else:
+            elif kind == 4:
                 if a == 0:
                     F[3 + i, col] = M1[i] / T
                 elif a == 1:
@@ -122,7 +122,8 @@ def propagate(nav, par, P, Phi_seg, pc, dth, dvel, dt, k0, k1, n_cov, gap_dt, pa
               cons_code):
     """Advance samples ``k0 .. k1-1`` (their intervals end at those samples).
 
-    ``nav`` (10), ``par`` (18), ``P`` (n,n), ``Phi_seg`` (n,n), ``pc`` (6, previous corrected
+    ``nav`` (10), ``par`` (18, or more: parameters from index 18 on, the aircraft-sensor states
+    of :mod:`slamnav.ekf.aircraft_states`, drive no navigation error), ``P`` (n,n), ``Phi_seg`` (n,n), ``pc`` (6, previous corrected
     increments) are updated in place. ``out_nav[k]`` receives the state after sample k and
     ``out_sig[k]`` the 1-sigmas of the states ``sig_idx`` after the block that contains k.
     ``last_wf`` (6) receives the last corrected rate and specific force (body FRD).

@@ -28,6 +28,7 @@ from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, per_sample_sigmas, warning_text
 from ..progress import NULL_PROGRESS, Progress
 from ..types import FlightLog, Trajectory
+from .aircraft_setup import aircraft_aids, aircraft_layout
 from .filter import ForwardResult, run_forward
 from .inputs import clean_gnss, clean_imu
 from .nhc import NhcUpdater, VehicleSpec
@@ -61,7 +62,7 @@ class EkfEstimator:
         gnss, n_bad = clean_gnss(log_.gnss)
         counters["gnss_nonfinite_dropped"] = n_bad
         meta = log_.meta
-        layout = build_layout(cfg, meta.imu_noise)
+        layout = aircraft_layout(build_layout(cfg, meta.imu_noise), log_, config.aircraft)
         stills = detect_standstills(t, gyro, accel, meta.imu_noise, gnss, StillThresholds(
             gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
             max_speed_mps=cfg.standstill_max_speed_mps))
@@ -79,9 +80,13 @@ class EkfEstimator:
         nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
                if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
         aids = tuple(a for a in (zs, nhc) if a is not None)
+        air = aircraft_aids(log_, t, align, config.aircraft, layout)
+        aids += air
         fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
                           aids, per_sample_sigmas(sat, dt) if sat.count else None)
         counters.update(fwd.counters)
+        counters.update({f"{nm}_{c}": counters.get(f"{nm}_{c}", 0) for a in air
+                         for nm in a.names for c in ("used", "rejected")})
         counters["imu_saturated_samples"] = sat.count
         counters["gnss_time_jumps"] = int(jumps.t.size)
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events

@@ -101,7 +101,7 @@ def initial_covariance(align: Alignment, layout: StateLayout):
     """``(par (18,), P (n, n))`` at the start: the alignment's navigation sigmas, the layout's
     instrument priors, and the static gyro bias (estimate and covariance) where the alignment
     has one."""
-    par = np.zeros(18)
+    par = np.zeros(layout.n_par)
     P = np.diag(np.concatenate([align.sigma ** 2, layout.sigma0[9:] ** 2,
                                 layout.consider_sigma0 ** 2]))
     if align.gyro_bias is not None:

@@ -86,6 +86,12 @@ class StateLayout:
         return int(sum(s for _, s in self.blocks))
 
     @property
+    def n_par(self) -> int:
+        """Length of the parameter vector: the 18 instrument parameters, and the aircraft-sensor
+        parameters after them where the layout has their blocks (:mod:`.aircraft_states`)."""
+        return max(18, int(self.par_index.max()) + 1 if self.par_index.size else 18)
+
+    @property
     def n_consider(self) -> int:
         return int(self.consider_code.size)
 

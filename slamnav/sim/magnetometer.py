@@ -10,30 +10,14 @@ by well under a milligauss over that distance).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from ..geomag import wmm_field_n
 from ..types import MagSamples
 from .aircraft_specs import MagParams
 from .truth import TruthModel
 
 FIELD_STEP_S = 10.0
-NT_TO_GAUSS = 1e-5
-
-
-def wmm_field_n(lat_rad: float, lon_rad: float, h_m: float, date_year: float) -> np.ndarray:
-    """The WMM main field (gauss, NED) at a geodetic position and decimal year."""
-    from pygeomag import GeoMag
-    r = GeoMag().calculate(glat=math.degrees(lat_rad), glon=math.degrees(lon_rad),
-                           alt=h_m / 1000.0, time=date_year, allow_date_outside_lifespan=True)
-    return np.array([r.x, r.y, r.z]) * NT_TO_GAUSS
-
-
-def wmm_declination_rad(lat_rad: float, lon_rad: float, h_m: float, date_year: float) -> float:
-    """Declination (rad, east of true north positive) of the WMM field."""
-    b = wmm_field_n(lat_rad, lon_rad, h_m, date_year)
-    return math.atan2(b[1], b[0])
 
 
 def field_along(truth: TruthModel, t: np.ndarray, date_year: float) -> np.ndarray:

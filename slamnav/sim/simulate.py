@@ -128,13 +128,22 @@ def simulate(scenario: Scenario, *, seed: int = 0, duration_s: float | None = No
         provenance=f"slamnav {__version__} simulator (scenario {scenario.name!r}, seed {seed})",
         scenario=scenario.toml_text, seed=int(seed),
         extra={"imu_grade": imu.grade, "duration_s": repr(t_end),
-               "planned_duration_s": repr(plan.duration_s)})
+               "planned_duration_s": repr(plan.duration_s),
+               **_date_extra(scenario)})
     log.info("simulated %s: %d IMU samples, %d GNSS fixes, %d landmark observations", scenario.name,
              n, 0 if gnss is None else len(gnss), sum(len(o) for o in obs))
     return FlightLog(meta=meta, imu=samples, gnss=gnss, landmarks=tuple(obs), truth=truth,
                      landmarks_truth=lm_truth,
                      imu_errors_truth={**imu_errors.truth_dict(imu, mag, drawn), **sensor_truth},
                      **sensors)
+
+
+def _date_extra(sc: Scenario) -> dict:
+    """The flight's date for the estimators' WMM declination, when it carries a magnetometer."""
+    if sc.mag is None:
+        return {}
+    from .aircraft_specs import resolve
+    return {"mag_date_year": repr(resolve(sc.mag, sc.source).date_year)}
 
 
 def write_simulation(log_: FlightLog, out_dir) -> dict[str, Path]:
