@@ -30,8 +30,20 @@ class AircraftConfig:
     airspeed: bool = True
     airspeed_interval_s: float = 0.2
     airspeed_sigma_floor_mps: float = 0.5
+    #: the factor graph fuses airspeed at most this often (a Python factor per sample)
+    graph_airspeed_interval_s: float = 1.0
     wind_sigma0_mps: float = 10.0  #: prior 1-sigma of each wind state (N, E)
     wind_rw_mps_per_sqrt_s: float = 0.05  #: random-walk density of each wind state
     #: fuse the fixed-wing zero-sideslip pseudo-measurement with each airspeed sample
     sideslip: bool = True
     sideslip_sigma_mps: float = 0.5  #: 1-sigma of the body-y air velocity
+
+
+def fused_sensors(flight, cfg: AircraftConfig) -> tuple[str, ...]:
+    """The aircraft sensors an estimator fuses: in the log (with samples) and switched on."""
+    out = []
+    for name in ("baro", "mag", "airspeed"):
+        s = getattr(flight, name, None)  # a duck-typed log may lack the aircraft streams
+        if s is not None and len(s) > 0 and getattr(cfg, name):
+            out.append(name)
+    return tuple(out)

@@ -73,7 +73,8 @@ class BatchEstimator:
         wall0 = time.perf_counter()
         lmb = _landmarks(log, config)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
-            prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task)
+            prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,
+                                 aircraft=config.aircraft)
         init = prob.initial_values()
         lm_facs = []
         if lmb is not None:

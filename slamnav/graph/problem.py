@@ -265,9 +265,25 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
     return values
 
 
+def _add_aircraft(log, aircraft, kf_t, frame, ps, Rs, facs, extra_values, counters) -> list:
+    """Append the aircraft-sensor factors to ``facs``; returns the per-keyframe extra values."""
+    from .aircraft_factors import aircraft_factors
+    air = aircraft_factors(log, aircraft, kf_t, frame, ps, Rs)
+    for k, fl in enumerate(air.factors):
+        facs[k].extend(fl)
+    if any(v.size() for v in air.values):
+        extra_values = extra_values or [gtsam.Values() for _ in range(kf_t.size)]
+        for k, v in enumerate(air.values):
+            extra_values[k].insert(v)
+    counters.update(air.counters)
+    return extra_values
+
+
 def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
-                  progress_task=None) -> GraphProblem:
-    """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values."""
+                  progress_task=None, aircraft=None) -> GraphProblem:
+    """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values;
+    with ``aircraft`` (an :class:`~slamnav.aircraft_config.AircraftConfig`) the factors of the
+    log's barometer, magnetometer and airspeed (:mod:`.aircraft_factors`)."""
     if log.gnss is None or len(log.gnss) == 0:
         raise EstimatorError("the factor graph needs GNSS fixes to anchor its start (none in the log)")
     imu = log.imu
@@ -411,6 +427,9 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         n_vel += len(recs) - 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+    if aircraft is not None:
+        extra_values = _add_aircraft(log, aircraft, kf_t, frame, ps, Rs, facs, extra_values,
+                                     counters)
     stills = ()
     if cfg.standstill_factors:
         still_f, stills, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,

@@ -113,7 +113,7 @@ def _denied_log():
     """gnss_denied shortened: 60 s of GNSS, then 60 s denied."""
     from slamnav.sim import loads_scenario, simulate
     txt = shipped_path("gnss_denied.toml").read_text().replace(
-        "outages = [[200.0, 380.0]]", "outages = [[60.0, 120.0]]")
+        "outages = [[200.0, 380.05]]", "outages = [[60.0, 120.0]]")
     return simulate(loads_scenario(txt), seed=1, duration_s=120.0)
 
 

@@ -1,0 +1,28 @@
+"""Error and Jacobians of the graph's airspeed factor (pure numpy; the factor is in
+:mod:`slamnav.graph.aircraft_factors`). Pose derivatives are with respect to
+gtsam's Pose3 tangent ``[omega_b, t_b]`` (right perturbation ``R Exp(omega)``); ``R_n0b`` is
+the body attitude in the graph's frame n0, ``R_n0n`` the local NED at the keyframe in n0.
+
+- **Airspeed + zero sideslip**: ``a = v_n0 - R_n0n (w_N, w_E, 0)``:
+  ``e = (|a| - tas, (R_n0b^T a)_y)``; ``d(R^T a)/d omega = [(R^T a) x]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def air_error(R_n0b, v_n0, wind_ne, R_n0n, tas: float):
+    """``(e (2,), J_pose (2, 6), J_vel (2, 3), J_wind (2, 2))``."""
+    W = R_n0n[:, 0:2]
+    a = v_n0 - W @ wind_ne
+    s = float(np.linalg.norm(a))
+    a_b = R_n0b.T @ a
+    e = np.array([s - tas, a_b[1]])
+    J_pose = np.zeros((2, 6))
+    J_pose[1, 0:3] = (a_b[2], 0.0, -a_b[0])  # row y of [a_b x]
+    J_vel = np.empty((2, 3))
+    J_vel[0] = a / s
+    J_vel[1] = R_n0b[:, 1]
+    J_wind = -J_vel @ W
+    return e, J_pose, J_vel, J_wind

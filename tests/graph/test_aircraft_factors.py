@@ -1,0 +1,128 @@
+"""Aircraft-sensor factors of the graph: the heading and airspeed Jacobians against numerical
+differentiation of the gtsam factors themselves, the barometric factor's conversion, and a
+short GNSS denial smoothed with and without the sensors."""
+
+from __future__ import annotations
+
+import gtsam
+import numpy as np
+import pytest
+
+from slamnav import geo
+from slamnav.aircraft_config import AircraftConfig
+from slamnav.config import SlamnavConfig
+from slamnav.frames import euler_to_dcm, quat_to_euler
+from slamnav.graph.aircraft_errors import air_error
+from slamnav.graph.aircraft_factors import _air_fn, _custom, heading_factor
+from slamnav.graph.estimator import make_estimator
+from slamnav.graph.tangent import TangentFrame
+from slamnav.resources import shipped_path
+from slamnav.sensor_selection import without_sensors
+
+R_N0N = TangentFrame(np.radians([47.4, 8.5, 0.0]) * np.array([1, 1, 0]) + [0, 0, 600.0]).R_n0n(
+    np.array([np.radians(47.41), np.radians(8.52), 650.0]))
+POSE = gtsam.Pose3(gtsam.Rot3(R_N0N @ euler_to_dcm(np.array([0.1, -0.05, 1.2]))),
+                   np.array([10.0, -20.0, -30.0]))
+VEL = np.array([15.0, 12.0, -1.0])
+WIND = np.array([3.0, -4.0])
+
+
+def _numeric_jacobians(factor, values, keys):
+    """Central differences of the factor's unwhitened error in each variable's tangent space."""
+    out = []
+    for key in keys:
+        val = values.atPose3(key) if key == keys[0] else values.atVector(key)
+        dim = 6 if isinstance(val, gtsam.Pose3) else val.size
+        J = np.zeros((factor.dim(), dim))
+        for i in range(dim):
+            d = np.zeros(dim)
+            d[i] = 1e-6
+            vp, vm = gtsam.Values(values), gtsam.Values(values)
+            if isinstance(val, gtsam.Pose3):
+                vp.update(key, val.retract(d))
+                vm.update(key, val.retract(-d))
+            else:
+                vp.update(key, val + d)
+                vm.update(key, val - d)
+            J[:, i] = (factor.unwhitenedError(vp) - factor.unwhitenedError(vm)) / 2e-6
+        out.append(J)
+    return out
+
+
+def test_heading_factor_constrains_the_heading_not_the_tilt():
+    B_n = np.array([0.21, 0.013, 0.43])
+    R_n0b = POSE.rotation().matrix()
+    m_b = (R_N0N.T @ R_n0b).T @ B_n
+    decl = np.arctan2(B_n[1], B_n[0])
+    sig = np.radians(1.0)
+    f = heading_factor(1, R_n0b, R_N0N, m_b, decl, sig)
+
+    def whitened(R_local):  # the pose rotated by R_local about local NED axes
+        v = gtsam.Values()
+        v.insert(1, gtsam.Pose3(gtsam.Rot3(R_N0N @ R_local @ R_N0N.T @ R_n0b), POSE.translation()))
+        return np.sqrt(2.0 * f.error(v))
+
+    assert whitened(np.eye(3)) == pytest.approx(0.0, abs=1e-9)
+    d = np.radians(2.0)
+    # a 2 deg heading error is 2 sigma; a 2 deg tilt (about north or east) almost nothing
+    assert whitened(euler_to_dcm(np.array([0.0, 0.0, d]))) == pytest.approx(2.0, rel=0.01)
+    for tilt in (np.array([d, 0.0, 0.0]), np.array([0.0, d, 0.0])):
+        assert whitened(euler_to_dcm(tilt)) < 0.02
+
+
+@pytest.mark.parametrize("rows", [1, 2])
+def test_airspeed_factor_jacobians(rows):
+    f = _custom([1, 2, 3], [0.5, 0.5][:rows], _air_fn(R_N0N, 21.0, rows))
+    v = gtsam.Values()
+    v.insert(1, POSE)
+    v.insert(2, VEL)
+    v.insert(3, WIND)
+    nums = _numeric_jacobians(f, v, [1, 2, 3])
+    e, Jp, Jv, Jw = air_error(POSE.rotation().matrix(), VEL, WIND, R_N0N, 21.0)
+    for J, num in zip((Jp, Jv, Jw), nums):
+        np.testing.assert_allclose(J[:rows], num, atol=1e-6)
+    a = VEL - R_N0N[:, :2] @ WIND
+    assert e[0] == pytest.approx(np.linalg.norm(a) - 21.0)
+
+
+def test_barometric_factor_holds_height_plus_offset():
+    """gtsam's BarometricFactor with the converted pressure is zero where the n0 height plus
+    the curvature and the offset give the baro reading (module docstring)."""
+    conv = gtsam.BarometricFactor()
+    h0, c_k, b = 600.0, 0.35, 17.0
+    z = -42.0  # 42 m above the origin plane
+    h_baro = h0 - z + c_k + b
+    f = gtsam.BarometricFactor(1, 2, conv.baroOut(h0 + c_k - h_baro), gtsam.noiseModel.Unit.Create(1))
+    v = gtsam.Values()
+    v.insert(1, gtsam.Pose3(gtsam.Rot3(), np.array([0.0, 0.0, z])))
+    v.insert(2, -b)
+    assert f.unwhitenedError(v)[0] == pytest.approx(0.0, abs=1e-8)
+    v.update(2, -b + 0.5)
+    assert f.unwhitenedError(v)[0] == pytest.approx(0.5, abs=1e-8)
+
+
+def test_batch_with_aircraft_sensors_over_a_short_denial():
+    from slamnav.sim import loads_scenario, simulate
+    txt = shipped_path("gnss_denied.toml").read_text().replace(
+        "outages = [[200.0, 380.05]]", "outages = [[60.0, 120.0]]")
+    log = simulate(loads_scenario(txt), seed=1, duration_s=120.0)
+
+    def errors(res):
+        tr, truth = res.trajectory, log.truth
+        k = np.clip(np.searchsorted(truth.t, tr.t - 1e-9), 0, truth.t.size - 1)
+        m = (tr.t >= 60.0) & (tr.t <= 120.0)
+        ref = truth.lla[k][m][0]
+        d = geo.lla_to_ned(tr.lla[m], ref) - geo.lla_to_ned(truth.lla[k][m], ref)
+        dy = np.remainder(quat_to_euler(tr.q_nb[m])[:, 2] - quat_to_euler(truth.q_nb[k][m])[:, 2]
+                          + np.pi, 2 * np.pi) - np.pi
+        return np.abs(d[:, 2]).max(), np.degrees(np.abs(dy).max())
+
+    est = make_estimator("batch")
+    full = est.run(log.without_truth(), SlamnavConfig())
+    bare = est.run(without_sensors(log, ("baro", "mag", "airspeed")).without_truth(), SlamnavConfig())
+    c = full.diagnostics.counters
+    assert c["baro_factors"] > 250 and c["mag_factors"] > 100 and c["airspeed_factors"] > 100
+    assert "baro_factors" not in bare.diagnostics.counters
+    v_f, y_f = errors(full)
+    v_b, y_b = errors(bare)
+    assert v_f < 1.0 and y_f < 2.0 and y_f < 0.7 * y_b, (v_f, v_b, y_f, y_b)
