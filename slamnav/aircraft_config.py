@@ -26,6 +26,8 @@ class AircraftConfig:
     mag_heading_sigma_deg: float = 1.0
     #: decimal year of the flight for the WMM when the log does not give it (0: the log's)
     mag_date_year: float = 0.0
+    #: the factor graph fuses the heading at most this often (a Python factor per sample)
+    graph_mag_interval_s: float = 1.0
     # ---- airspeed and wind
     airspeed: bool = True
     airspeed_interval_s: float = 0.2

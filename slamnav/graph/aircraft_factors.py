@@ -7,12 +7,12 @@ at most one every ``aircraft.<sensor>_interval_s``):
   baro offset and the measured pressure ``P`` is the standard-atmosphere pressure of
   ``h0 + c_k - h_baro`` (``h0`` the origin's height, ``c_k`` the Earth's curvature below the
   keyframe's initial position), so that the factor says ``h0 - t_z + c_k = h_baro - b``;
-- **magnetic heading**: gtsam's ``MagPoseFactorPose3`` made heading-only by its noise model
-  (:func:`heading_factor`);
-- **airspeed + zero sideslip** (wind variables ``w_k``, N/E, one per keyframe, chained
-  likewise): a ``gtsam.CustomFactor`` with the error and Jacobians of :mod:`.aircraft_errors`,
-  at most every ``aircraft.graph_airspeed_interval_s`` (a Python callback per factor and
-  linearisation: gtsam's threads contend for the interpreter, about 1 ms each on a busy machine).
+- **magnetic heading** (the tilt-compensated heading at the current estimate) and **airspeed +
+  zero sideslip** (wind variables ``w_k``, N/E, one per keyframe, chained likewise):
+  ``gtsam.CustomFactor`` with the errors and Jacobians of :mod:`.aircraft_errors`, at most every
+  ``aircraft.graph_mag_interval_s`` / ``graph_airspeed_interval_s`` (a Python callback per factor
+  and linearisation: gtsam's threads contend for the interpreter, about 1 ms each on a busy
+  machine).
 """
 
 from __future__ import annotations
@@ -24,8 +24,13 @@ import numpy as np
 
 from ..aircraft_config import AircraftConfig, fused_sensors
 from ..geomag import flight_year, wmm_declination_rad
-from .aircraft_errors import air_error
+from .aircraft_errors import air_error, heading_error
 from .keys import V, X
+
+#: iSAM2 relinearisation thresholds of the variables: symbol -> (dimension, threshold): the
+#: baro offset (m) and the wind (m/s)
+ISAM2_THRESHOLDS = {"z": (1, 0.05), "w": (2, 0.05)}
+
 
 def Z(j: int) -> int:
     return gtsam.symbol("z", int(j))
@@ -83,25 +88,13 @@ def _custom(keys, sigmas, fn):
                               gtsam.KeyVector(keys), fn)
 
 
-#: 1-sigma of the free components (along the field, vertical) of the heading-only factor
-_LOOSE = 10.0
-
-
-def heading_factor(key, R_n0b0, R_n0n, m_b, declination: float, sigma: float):
-    """gtsam's ``MagPoseFactorPose3`` (error ``R_n0b^T d - m``, body frame) as a heading-only
-    factor: ``d`` the unit horizontal direction of the WMM field (declination) in n0, ``m`` the
-    measured field's unit horizontal direction in local NED at the keyframe's initial attitude
-    ``R_n0b0``, put back in the body; the covariance leaves the components along the field and
-    along the vertical free (``_LOOSE``) and gives the one across it the heading ``sigma``, so
-    the factor constrains the heading and not the tilt."""
-    R_nb0 = R_n0n.T @ R_n0b0
-    m_n = R_nb0 @ np.asarray(m_b, float)
-    h = np.array([m_n[0], m_n[1], 0.0]) / np.hypot(m_n[0], m_n[1])
-    c, s = np.cos(declination), np.sin(declination)
-    u1, u2, u3 = np.array([c, s, 0.0]), np.array([-s, c, 0.0]), np.array([0.0, 0.0, 1.0])
-    C_n = _LOOSE ** 2 * (np.outer(u1, u1) + np.outer(u3, u3)) + sigma ** 2 * np.outer(u2, u2)
-    model = gtsam.noiseModel.Gaussian.Covariance(R_nb0.T @ C_n @ R_nb0)
-    return gtsam.MagPoseFactorPose3(key, R_nb0.T @ h, 1.0, R_n0n @ u1, np.zeros(3), model)
+def _heading_fn(R_n0n, m_b, decl):
+    def fn(this, values, H):
+        e, J = heading_error(values.atPose3(this.keys()[0]).rotation().matrix(), R_n0n, m_b, decl)
+        if H is not None:
+            H[0] = J
+        return e
+    return fn
 
 
 def _air_fn(R_n0n, tas, rows: int):
@@ -137,17 +130,17 @@ def _baro(log, cfg, kf_t, frame, ps, facs, vals, counters):
     counters["baro_skipped"] = int(len(b) - np.isfinite(b.height_m).sum())
 
 
-def _mag(log, cfg, kf_t, frame, ps, Rs, facs, counters):
+def _mag(log, cfg, kf_t, frame, ps, facs, counters):
     m = log.mag
     ok = np.isfinite(m.field_b).all(axis=1)
     o = frame.origin_lla
     decl = wmm_declination_rad(o[0], o[1], o[2], flight_year(log, cfg.mag_date_year))
     sig = np.radians(cfg.mag_heading_sigma_deg)
-    pairs = nearest_samples(m.t, ok, kf_t, cfg.mag_interval_s,
+    pairs = nearest_samples(m.t, ok, kf_t, max(cfg.mag_interval_s, cfg.graph_mag_interval_s),
                             float(np.median(np.diff(m.t))) if len(m) > 1 else 1.0)
     for k, j in pairs:
         R_n0n = frame.R_n0n(frame.to_lla(ps[k]))
-        facs[k].append(heading_factor(X(k), Rs[k], R_n0n, m.field_b[j], decl, sig))
+        facs[k].append(_custom([X(k)], [sig], _heading_fn(R_n0n, np.array(m.field_b[j]), decl)))
     counters["mag_factors"] = len(pairs)
     counters["mag_skipped"] = int(len(m) - ok.sum())
 
@@ -184,7 +177,7 @@ def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps, Rs) -> AircraftF
     if "baro" in used:
         _baro(log, cfg, kf_t, frame, ps, facs, vals, counters)
     if "mag" in used:
-        _mag(log, cfg, kf_t, frame, ps, Rs, facs, counters)
+        _mag(log, cfg, kf_t, frame, ps, facs, counters)
     if "airspeed" in used:
         _airspeed(log, cfg, kf_t, frame, ps, facs, vals, counters)
     return AircraftFactors(facs, vals, counters)

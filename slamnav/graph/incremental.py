@@ -50,6 +50,9 @@ def _isam_params(cfg, factorization: str, noise=None) -> gtsam.ISAM2Params:
         th.insert(("b", np.r_[np.full(3, fb * max(noise.accel_bias_total_sigma, 1e-6)),
                               np.full(3, fb * max(noise.gyro_bias_total_sigma, 1e-9))]))
         th.insert(("l", np.full(3, cfg.isam2_landmark_threshold_m)))
+        from .aircraft_factors import ISAM2_THRESHOLDS
+        for sym, (dim, value) in ISAM2_THRESHOLDS.items():  # baro offset, wind
+            th.insert((sym, np.full(dim, value)))
         if cfg.estimate_imu_scale_misalignment:
             # the slow bias c and the scale/misalignment vector k (imu_calibration) only enter
             # linear factors: relinearising them never changes anything (and k is in every
@@ -131,7 +134,7 @@ class IncrementalEstimator:
                if (cfg.use_landmarks and log.landmarks) else None)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             prob = build_problem(log, cfg, landmark_epochs(log, cfg, online=True) if lmb else None,
-                                 task)
+                                 task, aircraft=config.aircraft)
         if lmb is not None:
             lmb.attach(prob)
         K = prob.n

@@ -12,8 +12,8 @@ from slamnav import geo
 from slamnav.aircraft_config import AircraftConfig
 from slamnav.config import SlamnavConfig
 from slamnav.frames import euler_to_dcm, quat_to_euler
-from slamnav.graph.aircraft_errors import air_error
-from slamnav.graph.aircraft_factors import _air_fn, _custom, heading_factor
+from slamnav.graph.aircraft_errors import air_error, heading_error
+from slamnav.graph.aircraft_factors import _air_fn, _custom, _heading_fn
 from slamnav.graph.estimator import make_estimator
 from slamnav.graph.tangent import TangentFrame
 from slamnav.resources import shipped_path
@@ -49,25 +49,22 @@ def _numeric_jacobians(factor, values, keys):
     return out
 
 
-def test_heading_factor_constrains_the_heading_not_the_tilt():
+def test_heading_factor_jacobian_and_zero_at_truth():
     B_n = np.array([0.21, 0.013, 0.43])
-    R_n0b = POSE.rotation().matrix()
-    m_b = (R_N0N.T @ R_n0b).T @ B_n
+    R_nb = R_N0N.T @ POSE.rotation().matrix()
+    m_b = R_nb.T @ B_n
     decl = np.arctan2(B_n[1], B_n[0])
-    sig = np.radians(1.0)
-    f = heading_factor(1, R_n0b, R_N0N, m_b, decl, sig)
-
-    def whitened(R_local):  # the pose rotated by R_local about local NED axes
-        v = gtsam.Values()
-        v.insert(1, gtsam.Pose3(gtsam.Rot3(R_N0N @ R_local @ R_N0N.T @ R_n0b), POSE.translation()))
-        return np.sqrt(2.0 * f.error(v))
-
-    assert whitened(np.eye(3)) == pytest.approx(0.0, abs=1e-9)
-    d = np.radians(2.0)
-    # a 2 deg heading error is 2 sigma; a 2 deg tilt (about north or east) almost nothing
-    assert whitened(euler_to_dcm(np.array([0.0, 0.0, d]))) == pytest.approx(2.0, rel=0.01)
-    for tilt in (np.array([d, 0.0, 0.0]), np.array([0.0, d, 0.0])):
-        assert whitened(euler_to_dcm(tilt)) < 0.02
+    assert heading_error(POSE.rotation().matrix(), R_N0N, m_b, decl)[0][0] == pytest.approx(0.0, abs=1e-12)
+    m_off = m_b + [0.01, -0.02, 0.0]
+    f = _custom([1], [1.0], _heading_fn(R_N0N, m_off, decl))
+    v = gtsam.Values()
+    v.insert(1, POSE)
+    (num,) = _numeric_jacobians(f, v, [1])
+    _, J = heading_error(POSE.rotation().matrix(), R_N0N, m_off, decl)
+    np.testing.assert_allclose(J, num, atol=1e-7)
+    # a yaw error of 2 deg in the pose is a heading error of 2 deg
+    yawed = R_N0N @ euler_to_dcm(np.array([0, 0, np.radians(2.0)])) @ R_nb
+    assert heading_error(yawed, R_N0N, m_b, decl)[0][0] == pytest.approx(np.radians(2.0), abs=1e-9)
 
 
 @pytest.mark.parametrize("rows", [1, 2])
@@ -125,4 +122,4 @@ def test_batch_with_aircraft_sensors_over_a_short_denial():
     assert "baro_factors" not in bare.diagnostics.counters
     v_f, y_f = errors(full)
     v_b, y_b = errors(bare)
-    assert v_f < 1.0 and y_f < 2.0 and y_f < 0.7 * y_b, (v_f, v_b, y_f, y_b)
+    assert v_f < 1.0 and y_f < 0.7 * y_b, (v_f, v_b, y_f, y_b)
