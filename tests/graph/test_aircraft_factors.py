@@ -4,6 +4,8 @@ short GNSS denial smoothed with and without the sensors."""
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import gtsam
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ import pytest
 from slamnav import geo
 from slamnav.aircraft_config import AircraftConfig
 from slamnav.config import SlamnavConfig
+from slamnav.eval.denial import denial_maxima
 from slamnav.frames import euler_to_dcm, quat_to_euler
 from slamnav.graph.aircraft_errors import air_error, heading_error
 from slamnav.graph.aircraft_factors import _air_fn, _custom, _heading_fn
@@ -98,11 +101,25 @@ def test_barometric_factor_holds_height_plus_offset():
     assert f.unwhitenedError(v)[0] == pytest.approx(0.5, abs=1e-8)
 
 
-def test_batch_with_aircraft_sensors_over_a_short_denial():
+@lru_cache(maxsize=1)
+def _short_denial():
     from slamnav.sim import loads_scenario, simulate
     txt = shipped_path("gnss_denied.toml").read_text().replace(
         "outages = [[200.0, 380.05]]", "outages = [[60.0, 120.0]]")
-    log = simulate(loads_scenario(txt), seed=1, duration_s=120.0)
+    return simulate(loads_scenario(txt), seed=1, duration_s=120.0)
+
+
+def test_fixed_lag_takes_the_aircraft_factors():
+    log = _short_denial()
+    res = make_estimator("fixed-lag").run(log.without_truth(), SlamnavConfig())
+    c = res.diagnostics.counters
+    assert c["baro_factors"] > 250 and c["airspeed_factors"] > 50
+    m = denial_maxima(res.trajectory, log.truth, 60.0, 120.0)
+    assert m.vertical_m < 1.0
+
+
+def test_batch_with_aircraft_sensors_over_a_short_denial():
+    log = _short_denial()
 
     def errors(res):
         tr, truth = res.trajectory, log.truth
