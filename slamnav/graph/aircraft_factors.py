@@ -168,9 +168,9 @@ def _airspeed(log, cfg, kf_t, frame, ps, facs, vals, counters):
     counters["airspeed_skipped"] = int(len(a) - ok.sum())
 
 
-def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps, Rs) -> AircraftFactors:
-    """The factors of the fused sensors per keyframe (``ps``, ``Rs``: the keyframes' initial
-    positions and attitudes in n0), the variables they introduce, and their counts."""
+def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps) -> AircraftFactors:
+    """The factors of the fused sensors per keyframe (``ps``: the keyframes' initial positions
+    in n0), the variables they introduce, and their counts."""
     K = kf_t.size
     facs, vals, counters = [[] for _ in range(K)], [gtsam.Values() for _ in range(K)], {}
     used = fused_sensors(log, cfg)

@@ -265,10 +265,10 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
     return values
 
 
-def _add_aircraft(log, aircraft, kf_t, frame, ps, Rs, facs, extra_values, counters) -> list:
+def _add_aircraft(log, aircraft, kf_t, frame, ps, facs, extra_values, counters) -> list:
     """Append the aircraft-sensor factors to ``facs``; returns the per-keyframe extra values."""
     from .aircraft_factors import aircraft_factors
-    air = aircraft_factors(log, aircraft, kf_t, frame, ps, Rs)
+    air = aircraft_factors(log, aircraft, kf_t, frame, ps)
     for k, fl in enumerate(air.factors):
         facs[k].extend(fl)
     if any(v.size() for v in air.values):
@@ -428,8 +428,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
     if aircraft is not None:
-        extra_values = _add_aircraft(log, aircraft, kf_t, frame, ps, Rs, facs, extra_values,
-                                     counters)
+        extra_values = _add_aircraft(log, aircraft, kf_t, frame, ps, facs, extra_values, counters)
     stills = ()
     if cfg.standstill_factors:
         still_f, stills, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,

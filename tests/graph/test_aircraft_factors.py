@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from slamnav import geo
-from slamnav.aircraft_config import AircraftConfig
 from slamnav.config import SlamnavConfig
 from slamnav.eval.denial import denial_maxima
 from slamnav.frames import euler_to_dcm, quat_to_euler
