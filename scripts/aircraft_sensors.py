@@ -33,7 +33,7 @@ def run_case(log, estimator: str, ignore):
     return res.trajectory
 
 
-def plot(series: dict, path: Path) -> None:
+def plot(series: dict, path: Path, seed: int) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -46,8 +46,8 @@ def plot(series: dict, path: Path) -> None:
         a.set_yscale("log")
         a.grid(True, which="both", alpha=0.3)
     ax[0].legend(fontsize=8)
-    ax[2].set_xlabel("time, s (GNSS denied 200-380 s)")
-    fig.suptitle("gnss_denied, seed 0: errors in the GNSS denial")
+    ax[2].set_xlabel("time, s (GNSS denied from 200 s to the end)")
+    fig.suptitle(f"gnss_denied, seed {seed}: errors in the GNSS denial")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -88,7 +88,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "aircraft_sensors.md").write_text(table)
     (args.out / "aircraft_sensors.json").write_text(json.dumps(figures, indent=2) + "\n")
-    plot(series, args.out / "aircraft_denial_errors.png")
+    plot(series, args.out / "aircraft_denial_errors.png", args.seeds[0])
     print(table)
 
 
