@@ -101,7 +101,7 @@ class BatchEstimator:
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             breaks = tuple(log.gnss.t[list(self.latency_breaks)]) if self.latency_breaks else ()
             prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,
-                                 breaks)
+                                 breaks, aircraft=config.aircraft)
         init, lm_facs = batch_landmarks(prob, lmb)
         graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set())
         t_build = time.perf_counter() - wall0
