@@ -193,7 +193,10 @@ class IncrementalEstimator:
                 stamps = {X(k): float(kf_t[k]), V(k): float(kf_t[k]), B(k): float(kf_t[k])}
                 if prob.extra_values:  # variables of the estimated IMU scale/misalignment
                     vals.insert(prob.extra_values[k])
-                    if kind == "fixed-lag":
+                    if kind == "fixed-lag":  # the keyframe's own (baro offset, wind) at its
+                        # time; the calibration's shared ones at their last use
+                        stamps.update({int(key): float(kf_t[k]) for key in prob.extra_values[k].keys()
+                                       if gtsam.Symbol(key).chr() not in _CALIBRATION_CHRS})
                         stamps.update(_calibration_stamps(g, float(kf_t[k])))
                     else:
                         stamps.update({key: float(kf_t[k]) for key in prob.extra_values[k].keys()})
