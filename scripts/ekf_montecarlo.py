@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 
 from slamnav import frames, geo  # noqa: E402
 from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.ekf.config import EkfConfig  # noqa: E402
+from slamnav.config.ekf import EkfConfig  # noqa: E402
 from slamnav.ekf.estimator import make_estimator  # noqa: E402
 
 

@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from ekf_montecarlo import ekf_overrides, nav_errors, nees  # noqa: E402
 from slamnav import geo  # noqa: E402
 from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.ekf.config import EkfConfig  # noqa: E402
+from slamnav.config.ekf import EkfConfig  # noqa: E402
 from slamnav.ekf.estimator import make_estimator  # noqa: E402
 from slamnav.sim import load_scenario, scenario_path, simulate  # noqa: E402
 

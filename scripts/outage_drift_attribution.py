@@ -11,7 +11,7 @@ import reproduce_paper as rp
 from slamnav import frames
 from slamnav.sim import load_scenario, scenario_path, simulate
 from slamnav.config import SlamnavConfig
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from ekf_montecarlo import ekf_overrides
 sc = load_scenario(scenario_path("paper_uav"))
 cfg = SlamnavConfig(ekf=EkfConfig(**ekf_overrides(sc, "paper25", None, [])))

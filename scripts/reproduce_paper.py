@@ -44,7 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from slamnav import frames, geo  # noqa: E402
 from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.ekf.config import EkfConfig  # noqa: E402
+from slamnav.config.ekf import EkfConfig  # noqa: E402
 from slamnav.ekf.estimator import initial_state  # noqa: E402
 from slamnav.ekf.filter import run_forward  # noqa: E402
 from slamnav.ekf.inputs import clean_imu  # noqa: E402

@@ -24,8 +24,6 @@ ROOT = Path(slamnav.__file__).parent
 #: cycle is gone: the test also fails on a known cycle that no longer exists.
 KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset()
 KNOWN_UNIT_CYCLES: frozenset[frozenset[str]] = frozenset({
-    # issue 18: config sits above the estimators (config -> ekf/graph config -> estimators)
-    frozenset({"slamnav.config", "slamnav.ekf", "slamnav.estimator", "slamnav.graph"}),
     # issue 18: configtools reads through io.inputs; io.manifest parses with configtools
     frozenset({"slamnav.configtools", "slamnav.io"}),
 })

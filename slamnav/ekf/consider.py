@@ -43,7 +43,7 @@ import numpy as np
 
 from ..types import G0_STD, ImuNoiseSpec
 from ..units import DPH_TO_RPS, PPM_TO_RATIO
-from .config import CONSIDER_KINDS, EkfConfig, parse_consider_states
+from ..config.ekf import CONSIDER_KINDS, EkfConfig, parse_consider_states
 
 
 #: accelerometer misalignments held by the accel_misalign block (paper's delta_yx, delta_yz,

@@ -28,7 +28,7 @@ from ..progress import Progress
 from ..types import GnssFixes
 from . import _propagate, _update
 from .aids import Aid
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .gating import GateBook
 from .states import StateLayout
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 
 
 class GateBook:

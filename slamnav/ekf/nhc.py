@@ -20,7 +20,7 @@ from scipy.stats import chi2
 
 from ..frames import skew
 from ..ins._kernels import quat_to_dcm_s
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from ..types import VehicleSpec
 from .states import StateLayout
 

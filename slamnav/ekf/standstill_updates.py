@@ -18,7 +18,7 @@ from ..ins.standstill import Standstill
 from ..units import DPH_TO_RPS
 from . import _update
 from .feedback import apply_correction
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .states import StateLayout
 from .zupt import zaru_zhr, zupt_zhr
 

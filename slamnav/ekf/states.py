@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from ..units import DPH_TO_RPS, MG_TO_MPS2
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .consider import (ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states,
                        gyro_gdep_sigma, scale_sigmas)
 

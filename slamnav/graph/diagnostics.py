@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..estimator import TimeSeries
-from .config import GraphConfig
+from ..config.graph import GraphConfig
 from .factors import kernel_weight, mahalanobis
 from .output import KeyframeStates
 

@@ -24,7 +24,7 @@ from ..mapping import geometry as geom
 from ..mapping.select import thin_by_interval
 from ..mapping.triangulate import max_parallax, triangulate_rays
 from ..types import ANONYMOUS, LM_PIXEL, LM_RANGE_BEARING, FlightLog, LandmarkMap
-from .config import GraphConfig
+from ..config.graph import GraphConfig
 from .factors import gaussian, kernel_weight, robust
 from .keys import L, X
 from .landmark_admission import admission_masks

@@ -25,7 +25,7 @@ from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, warning_text
 from ..types import FlightLog, ImuNoiseSpec
 from . import alignment, factors as fb, imu_calibration as ic, latency as lat
-from .config import GraphConfig
+from ..config.graph import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
                    gnss_in_frame, velocity_near)
 from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,

@@ -9,7 +9,7 @@ import numpy as np
 
 from slamnav import frames
 from slamnav.config import SlamnavConfig
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.resources import shipped_path
 
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.states import build_layout
 from slamnav.imu_presets import preset
 

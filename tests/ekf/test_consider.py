@@ -11,7 +11,7 @@ import pytest
 
 from slamnav import frames
 from slamnav.ekf import _propagate
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.consider import ConsiderNoise, build_consider
 from slamnav.ekf.states import build_layout
 from slamnav.errors import ConfigError

@@ -11,7 +11,7 @@ import pytest
 from ekf_simkit import nav_errors, paper_log, truth_init_config
 from slamnav import geo
 from slamnav.config import SlamnavConfig
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.estimator import make_estimator
 from slamnav.estimator import REGISTRY, get_estimator
 from slamnav.types import GnssFixes

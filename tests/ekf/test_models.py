@@ -10,7 +10,7 @@ from scipy.linalg import expm
 
 from slamnav import frames, geo
 from slamnav.ekf import _propagate
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.feedback import apply_correction
 from slamnav.ekf.measurements import gnss_position, gnss_velocity, joseph_update
 from slamnav.ekf.rts import rts_backward

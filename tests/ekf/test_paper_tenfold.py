@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
 def ratios():
     import reproduce_paper as rp
     from slamnav.config import SlamnavConfig
-    from slamnav.ekf.config import EkfConfig
+    from slamnav.config.ekf import EkfConfig
     from slamnav.sim import load_scenario, scenario_path
     sc = load_scenario(scenario_path("paper_uav"))
     rows, pred = rp.ensemble_drifts(sc, SlamnavConfig(ekf=EkfConfig()), range(1, 7), twin=False)

@@ -13,7 +13,7 @@ from scipy.stats import chi2
 
 from slamnav import frames, geo
 from slamnav.ekf import _propagate, _update
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.states import build_layout
 from slamnav.imu_presets import preset
 from slamnav.ins import _kernels

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from slamnav.config import SlamnavConfig
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.estimator import initial_state, make_estimator
 from slamnav.ekf.states import build_layout
 from slamnav.ekf.zupt import zaru_zhr

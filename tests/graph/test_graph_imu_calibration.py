@@ -11,7 +11,7 @@ from graph_simkit import pos_error_m, simulate
 from slamnav.config import default_config
 from slamnav.errors import ConfigError, EstimatorError
 from slamnav.graph import imu_calibration as ic
-from slamnav.graph.config import GraphConfig
+from slamnav.config.graph import GraphConfig
 from slamnav.graph.estimator import make_estimator
 from slamnav.graph.keys import B
 from slamnav.imu_presets import preset

@@ -11,7 +11,7 @@ from graph_simkit import simulate
 from slamnav.config import default_config
 from slamnav.errors import ConfigError
 from slamnav.graph import problem as pr
-from slamnav.graph.config import GraphConfig
+from slamnav.config.graph import GraphConfig
 from slamnav.graph.imu import swept_variance, unmodelled_bias_var
 from slamnav.imu_presets import preset
 

@@ -12,7 +12,7 @@ import pytest
 
 from slamnav import geo
 from slamnav.config import SlamnavConfig
-from slamnav.graph.config import GraphConfig
+from slamnav.config.graph import GraphConfig
 from slamnav.graph.estimator import make_estimator
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ekf"))

@@ -2,7 +2,7 @@
 
 ``slamnav dump-config`` prints :func:`default_config` as TOML; ``--config FILE`` reads it back
 with :func:`load_config` (unknown keys are errors that name the key). Each estimator package owns
-its section's dataclass (``slamnav/ekf/config.py``, ``slamnav/graph/config.py``) so that this module
+its section's dataclass (``slamnav/config/ekf.py``, ``slamnav/config/graph.py``) so that this module
 imports neither numpy-heavy nor gtsam code.
 """
 
@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
-from .configtools import dumps_toml, from_dict, load_toml, loads_toml, located, to_dict
-from .errors import ConfigError
-from .ekf.config import EkfConfig
-from .graph.config import GraphConfig
+from ..configtools import dumps_toml, from_dict, load_toml, loads_toml, located, to_dict
+from ..errors import ConfigError
+from .ekf import EkfConfig
+from .graph import GraphConfig
 
 
 @dataclass(frozen=True)
