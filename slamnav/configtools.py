@@ -104,24 +104,30 @@ def from_dict(cls, data: dict, *, source=None, prefix: str = ""):
         kwargs[k] = _coerce(hints[k], v, key, source)
     try:
         obj = cls(**kwargs)
-    except ConfigError:
+    except ConfigError as e:
+        if e.source is None and source is not None:
+            raise ConfigError(e.message, source=source, key=e.key) from None
         raise
     except (TypeError, ValueError) as e:
         raise ConfigError(str(e), source=source, key=prefix or None) from None
     return obj
 
 
-def to_dict(obj) -> dict:
-    """Inverse of :func:`from_dict` (``None`` values are left out: TOML has no null)."""
+def to_dict(obj, *, keep_none: bool = False) -> dict:
+    """Inverse of :func:`from_dict`. ``None`` values are left out (TOML has no null) unless
+    ``keep_none`` (JSON: ``null``)."""
     out = {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
         if v is None:
+            if keep_none:
+                out[f.name] = None
             continue
         if dataclasses.is_dataclass(v):
-            out[f.name] = to_dict(v)
+            out[f.name] = to_dict(v, keep_none=keep_none)
         elif isinstance(v, tuple):
-            out[f.name] = [to_dict(x) if dataclasses.is_dataclass(x) else x for x in v]
+            out[f.name] = [to_dict(x, keep_none=keep_none) if dataclasses.is_dataclass(x) else x
+                           for x in v]
         elif isinstance(v, float) and math.isinf(v):
             out[f.name] = v
         else:
@@ -191,3 +197,18 @@ def located(e: ConfigError, path: str | Path) -> ConfigError:
     if e.key and f"[{e.key}] " in msg:
         msg = msg.split(f"[{e.key}] ", 1)[1]
     return ConfigError(msg, source=f"{path}:{line}", key=e.key)
+
+
+def parse_overrides(items) -> dict:
+    """``["KEY=VALUE", ...]`` (a script's ``--set``; each value a TOML value: ``0.5``, ``"QR"``,
+    ``[1, 2]``) -> ``{KEY: value}``; a malformed item is a ConfigError naming it."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"expected KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = tomllib.loads(f"x = {value}")["x"]
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"not a TOML value: {value!r} ({e})", key=key.strip()) from None
+    return out

@@ -17,6 +17,7 @@ class ConfigError(SlamnavError):
     """A configuration or scenario file is wrong (unknown key, bad value, ...)."""
 
     def __init__(self, message: str, *, source: str | Path | None = None, key: str | None = None):
+        self.message = message
         self.source = str(source) if source is not None else None
         self.key = key
         where = ""

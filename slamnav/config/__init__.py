@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..configtools import dumps_toml, from_dict, load_toml, loads_toml, located, to_dict
 from ..errors import ConfigError
+from .checks import SectionChecker
 from .ekf import EkfConfig
 from .graph import GraphConfig
 
@@ -23,6 +24,10 @@ class OutputConfig:
     rate_hz: float = 0.0
     #: write run.rrd with every run (demo always does)
     rerun: bool = False
+
+    def __post_init__(self):
+        if self.rate_hz != 0 and not self.rate_hz >= 1.0:
+            SectionChecker(self, "output").fail("rate_hz", "must be 0 (IMU rate) or >= 1 Hz")
 
 
 @dataclass(frozen=True)
@@ -37,9 +42,8 @@ def default_config() -> SlamnavConfig:
 
 
 def config_from_dict(data: dict, *, source=None) -> SlamnavConfig:
-    cfg = from_dict(SlamnavConfig, data, source=source)
-    _validate(cfg, source)
-    return cfg
+    """Every section is validated as it is built (``slamnav/config/checks.py``)."""
+    return from_dict(SlamnavConfig, data, source=source)
 
 
 def load_config(path: str | Path | None) -> SlamnavConfig:
@@ -59,34 +63,14 @@ def loads_config(text: str, *, source=None) -> SlamnavConfig:
 
 
 def dumps_config(cfg: SlamnavConfig) -> str:
-    return dumps_toml(to_dict(cfg))
-
-
-#: largest 1-sigma any configuration key may give (m, m/s, deg, ppm, mrad ...): far beyond a
-#: meaningful prior, small enough that its square and inverse stay finite
-MAX_CONFIG_SIGMA = 1e6
-
-
-def _check_sigmas(obj, prefix: str, source) -> None:
-    """Every ``*sigma*`` number of the configuration has a magnitude <= MAX_CONFIG_SIGMA."""
-    for f in fields(obj):
-        v, key = getattr(obj, f.name), f"{prefix}{f.name}"
-        if is_dataclass(v):
-            _check_sigmas(v, key + ".", source)
-        elif "sigma" in f.name:
-            vals = v if isinstance(v, tuple) else (v,)
-            if any(isinstance(x, float) and not abs(x) <= MAX_CONFIG_SIGMA for x in vals):
-                raise ConfigError(f"a 1-sigma must be finite and <= {MAX_CONFIG_SIGMA:g} in "
-                                  f"magnitude, got {v}", source=source, key=key)
-
-
-def _validate(cfg: SlamnavConfig, source) -> None:
-    _check_sigmas(cfg, "", source)
-    if cfg.output.rate_hz != 0 and not cfg.output.rate_hz >= 1.0:
-        raise ConfigError("must be 0 (IMU rate) or >= 1 Hz", source=source, key="output.rate_hz")
-    if not cfg.graph.keyframe_dt_s > 0:
-        raise ConfigError("must be > 0", source=source, key="graph.keyframe_dt_s")
-    if cfg.graph.gnss_robust not in ("none", "huber", "cauchy"):
-        raise ConfigError("must be none, huber or cauchy", source=source, key="graph.gnss_robust")
-    if not 0 <= cfg.ekf.gate_probability < 1:
-        raise ConfigError("must be in [0, 1)", source=source, key="ekf.gate_probability")
+    """``cfg`` as TOML; an unset optional key (None: derived from the IMU noise spec, TOML has no
+    null) is listed as a comment under its section's header, so the dump names every key."""
+    lines = dumps_toml(to_dict(cfg)).splitlines()
+    out = []
+    for ln in lines:
+        out.append(ln)
+        section = getattr(cfg, ln[1:-1], None) if ln.startswith("[") and ln.endswith("]") else None
+        if is_dataclass(section):
+            out += [f"# {f.name} = (unset: derived from the IMU noise spec)"
+                    for f in fields(section) if getattr(section, f.name) is None]
+    return "\n".join(out) + "\n"

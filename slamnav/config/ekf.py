@@ -5,15 +5,21 @@ Every field is a TOML type; see ``docs/ekf.md`` for what each does and why the d
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from ..errors import ConfigError
+from .checks import SectionChecker, legacy_none
 
 #: state layout presets (see slamnav/ekf/states.py): name -> instrument blocks after the 9 nav states
 STATE_PRESETS = ("paper25", "paper25a", "ins15", "kfgins21")
 INIT_MODES = ("auto", "config")
 RATE_INTEGRATION = ("trapezoid", "rectangular")
+#: optional keys (None: from the IMU noise spec) whose older TOML form said so with a negative
+#: number / with 0 (slamnav.config.checks.legacy_none)
+FROM_SPEC_IF_NEGATIVE = ("gyro_bias_instability_dph", "accel_bias_instability_mg",
+                         "accel_misalign_sigma_mrad", "gyro_misalign_sigma_mrad",
+                         "gyro_aniso_sigma_dph_per_g2")
+FROM_SPEC_IF_ZERO = ("gyro_gdep_sigma_dph_per_g",)
 
 
 #: consider-state kinds (``ekf.consider_states``) -> type code of the compiled kernels:
@@ -84,10 +90,10 @@ class EkfConfig:
     # ---- instrument-error model (beyond the log's ImuNoiseSpec)
     #: override of the in-run bias instability driving the gyro / accelerometer bias states
     #: (1-sigma of the Gauss-Markov part, deg/h, mg; with the log's bias_corr_time_s); the
-    #: states' prior stays the noise spec's total bias sigma (turn-on and in-run). Negative:
-    #: the spec's in-run sigma (``*_bias_sigma``); see docs/ekf.md
-    gyro_bias_instability_dph: float = -1.0
-    accel_bias_instability_mg: float = -1.0
+    #: states' prior stays the noise spec's total bias sigma (turn-on and in-run). Unset (or
+    #: negative, the older form): the spec's in-run sigma (``*_bias_sigma``); see docs/ekf.md
+    gyro_bias_instability_dph: float | None = None
+    accel_bias_instability_mg: float | None = None
     #: random-walk time constant of scale factors / misalignments / g-dependent drifts: the
     #: time in which each wanders by its prior 1-sigma, s (10 h: nearly random constants,
     #: still one driving noise per triad; see docs/ekf.md)
@@ -99,21 +105,22 @@ class EkfConfig:
     level_bias_prior: bool = True
     #: initial 1-sigma of the scale factors when the noise spec gives 0, ppm
     default_scale_sigma_ppm: float = 1000.0
-    #: initial 1-sigma of the accelerometer misalignments, mrad; negative: the noise spec's
-    #: accel_misalign_sigma when known, else 1 mrad
-    accel_misalign_sigma_mrad: float = -1.0
-    #: initial 1-sigma of the g-dependent gyro drift, deg/h per g (0: the gyro bias sigma)
-    gyro_gdep_sigma_dph_per_g: float = 0.0
+    #: initial 1-sigma of the accelerometer misalignments, mrad; unset (or negative): the noise
+    #: spec's accel_misalign_sigma when known, else 1 mrad
+    accel_misalign_sigma_mrad: float | None = None
+    #: initial 1-sigma of the g-dependent gyro drift, deg/h per g; unset (or 0, the older form):
+    #: the gyro bias sigma
+    gyro_gdep_sigma_dph_per_g: float | None = None
     #: consider-noise for the unmodelled gyro misalignment (non-orthogonality), mrad 1-sigma;
-    #: negative: the noise spec's gyro_misalign_sigma when known, else 3 x the gyro
+    #: unset (or negative): the noise spec's gyro_misalign_sigma when known, else 3 x the gyro
     #: scale-factor sigma of the noise spec, at most 0.5 mrad; 0: off
-    gyro_misalign_sigma_mrad: float = -1.0
+    gyro_misalign_sigma_mrad: float | None = None
     #: consider-noise for the g-dependent gyro drift terms no state holds (1-sigma
     #: gyro_gdep_sigma_dph_per_g), see slamnav/ekf/consider.py
     consider_gyro_gdep: bool = True
-    #: anisoelastic gyro drift of the consider-noise, deg/h per g^2; negative: a tenth of the
-    #: g-dependent sigma; 0: off
-    gyro_aniso_sigma_dph_per_g2: float = -1.0
+    #: anisoelastic gyro drift of the consider-noise, deg/h per g^2; unset (or negative): a
+    #: tenth of the g-dependent sigma; 0: off
+    gyro_aniso_sigma_dph_per_g2: float | None = None
     #: consider-noise for the accelerometer misalignments no state holds (1-sigma
     #: accel_misalign_sigma_mrad)
     consider_accel_misalign: bool = True
@@ -166,51 +173,44 @@ class EkfConfig:
     init_att_sigma_deg: tuple[float, ...] = (2.0, 2.0, 10.0)
 
     def __post_init__(self):
-        def bad(key, msg):
-            raise ConfigError(msg, key=f"ekf.{key}")
-
+        c = SectionChecker(self, "ekf")
         if "+" not in self.states and self.states not in STATE_PRESETS:
-            bad("states", f"must be one of {', '.join(STATE_PRESETS)} or blocks joined by '+', "
-                          f"got {self.states!r}")
-        for k in ("cov_output_interval_s", "cov_rate_hz", "imu_gap_factor", "instrument_rw_time_s",
-                  "align_static_s", "align_min_speed_mps", "align_course_sigma_deg",
-                  "gyrocompass_max_sigma_deg", "init_pos_sigma_m", "init_vel_sigma_mps",
-                  "eps_max_inflation", "consider_window_s", "standstill_gyro_factor",
-                  "standstill_accel_factor", "standstill_max_speed_mps", "zupt_interval_s",
-                  "zupt_sigma_mps", "zaru_sigma_floor_dph", "gnss_reset_timeout_s",
-                  "gnss_outage_s", "nhc_sigma_mps", "nhc_interval_s"):
-            v = getattr(self, k)
-            if not (math.isfinite(v) and v > 0):
-                bad(k, f"must be a finite number > 0, got {v}")
-        for k in ("gnss_pos_sigma_floor_m", "gnss_vel_sigma_floor_mps", "default_scale_sigma_ppm",
-                  "gyro_gdep_sigma_dph_per_g"):
-            v = getattr(self, k)
-            if not (math.isfinite(v) and v >= 0):
-                bad(k, f"must be a finite number >= 0, got {v}")
-        for k in ("gyro_misalign_sigma_mrad", "accel_misalign_sigma_mrad",
-                  "gyro_aniso_sigma_dph_per_g2",
-                  "gyro_bias_instability_dph", "accel_bias_instability_mg"):
-            if not math.isfinite(getattr(self, k)):
-                bad(k, "must be finite")
+            c.fail("states", f"must be one of {', '.join(STATE_PRESETS)} or blocks joined by '+', "
+                             f"got {self.states!r}")
+        c.positive("cov_output_interval_s", "cov_rate_hz", "imu_gap_factor", "instrument_rw_time_s",
+                   "align_static_s", "align_min_speed_mps", "align_course_sigma_deg",
+                   "gyrocompass_max_sigma_deg", "init_pos_sigma_m", "init_vel_sigma_mps",
+                   "eps_max_inflation", "consider_window_s", "standstill_gyro_factor",
+                   "standstill_accel_factor", "standstill_max_speed_mps", "zupt_interval_s",
+                   "zupt_sigma_mps", "zaru_sigma_floor_dph", "gnss_reset_timeout_s",
+                   "gnss_outage_s", "nhc_sigma_mps", "nhc_interval_s")
+        c.nonnegative("gnss_pos_sigma_floor_m", "gnss_vel_sigma_floor_mps", "default_scale_sigma_ppm",
+                      "gyro_gdep_sigma_dph_per_g")
+        c.finite(*FROM_SPEC_IF_NEGATIVE)
+        legacy_none(self, negative=FROM_SPEC_IF_NEGATIVE, zero=FROM_SPEC_IF_ZERO)
+        c.sigmas_bounded()
+        if not 0 <= self.gate_probability < 1:
+            c.fail("gate_probability", "must be in [0, 1)")
         parse_consider_states(self.consider_states)
-        if self.rate_integration not in RATE_INTEGRATION:
-            bad("rate_integration", f"must be one of {RATE_INTEGRATION}")
-        if self.init_mode not in INIT_MODES:
-            bad("init_mode", f"must be one of {INIT_MODES}")
+        c.one_of("rate_integration", RATE_INTEGRATION)
+        c.one_of("init_mode", INIT_MODES)
+        self._check_init(c)
+        if self.eps_window < 2:
+            c.fail("eps_window", "must be >= 2")
+        if not 0 < self.eps_probability < 1:
+            c.fail("eps_probability", "must be in (0, 1)")
+        if self.gate_max_consecutive_rejections < 1:
+            c.fail("gate_max_consecutive_rejections", "must be >= 1")
+
+    def _check_init(self, c: SectionChecker) -> None:
         if self.init_mode == "config":
             if len(self.init_lla_deg) != 3:
-                bad("init_lla_deg", "init_mode = 'config' needs [lat_deg, lon_deg, h_m]")
+                c.fail("init_lla_deg", "init_mode = 'config' needs [lat_deg, lon_deg, h_m]")
             if len(self.init_rpy_deg) != 3:
-                bad("init_rpy_deg", "init_mode = 'config' needs [roll, pitch, yaw] in degrees")
+                c.fail("init_rpy_deg", "init_mode = 'config' needs [roll, pitch, yaw] in degrees")
         if len(self.init_time_s) > 1:
-            bad("init_time_s", "must be empty or [t]")
+            c.fail("init_time_s", "must be empty or [t]")
         if len(self.init_vel_n) != 3:
-            bad("init_vel_n", "must have 3 elements")
+            c.fail("init_vel_n", "must have 3 elements")
         if len(self.init_att_sigma_deg) != 3:
-            bad("init_att_sigma_deg", "must have 3 elements")
-        if self.eps_window < 2:
-            bad("eps_window", "must be >= 2")
-        if not 0 < self.eps_probability < 1:
-            bad("eps_probability", "must be in (0, 1)")
-        if self.gate_max_consecutive_rejections < 1:
-            bad("gate_max_consecutive_rejections", "must be >= 1")
+            c.fail("init_att_sigma_deg", "must have 3 elements")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import ConfigError
+from .checks import SectionChecker, legacy_none
 
 ROBUST_KERNELS = ("none", "huber", "cauchy")
 FACTORIZATIONS = ("CHOLESKY", "QR")
@@ -57,11 +57,11 @@ class GraphConfig:
     prior_yaw_sigma_deg: float = 20.0
     #: start-up prior: velocity 1-sigma (m/s) when no GNSS velocity is available
     prior_vel_sigma_mps: float = 2.0
-    #: start-up prior on the accelerometer / gyro bias, 1-sigma (m/s^2, rad/s); 0 = the IMU
-    #: noise spec's bias 1-sigma (used when a data set states a start-up bias uncertainty
-    #: separately from its bias random walk, as gtsam's KITTI example does)
-    prior_accel_bias_sigma: float = 0.0
-    prior_gyro_bias_sigma: float = 0.0
+    #: start-up prior on the accelerometer / gyro bias, 1-sigma (m/s^2, rad/s); unset (or 0, the
+    #: older form) = the IMU noise spec's bias 1-sigma (used when a data set states a start-up
+    #: bias uncertainty separately from its bias random walk, as gtsam's KITTI example does)
+    prior_accel_bias_sigma: float | None = None
+    prior_gyro_bias_sigma: float | None = None
     #: first factorization tried; the other one is the fallback on IndeterminantLinearSystem
     factorization: str = "CHOLESKY"
     #: factorization of the incremental solvers (isam2, fixed-lag): QR by default because 4.3's
@@ -118,10 +118,11 @@ class GraphConfig:
     #: opt-in: widen the bias random walk where the IMU input changes by what the unmodelled
     #: scale factors and misalignments move the effective bias (docs/graph.md)
     unmodelled_imu_errors: bool = False
-    #: their misalignment 1-sigma, mrad; negative: the noise spec's misalignment sigma when it
-    #: gives one, else 3 x the spec's scale-factor sigma, at most 0.5 mrad (the EKF's rule)
-    unmodelled_gyro_misalign_mrad: float = -1.0
-    unmodelled_accel_misalign_mrad: float = -1.0
+    #: their misalignment 1-sigma, mrad; unset (or negative): the noise spec's misalignment
+    #: sigma when it gives one, else 3 x the spec's scale-factor sigma, at most 0.5 mrad (the
+    #: EKF's rule)
+    unmodelled_gyro_misalign_mrad: float | None = None
+    unmodelled_accel_misalign_mrad: float | None = None
     #: opt-in: estimate the IMU's scale factors and misalignments (an 18-vector per 10 s,
     #: chained; effective bias = slow bias + K u per interval, docs/graph.md) with the same prior
     #: sigmas as above; batch and isam2 (not fixed-lag); excludes unmodelled_imu_errors
@@ -131,56 +132,37 @@ class GraphConfig:
     estimate_gnss_latency: bool = False
 
     def __post_init__(self):
-        def bad(key, msg):
-            raise ConfigError(msg, key=f"graph.{key}")
-
-        if self.landmark_robust not in ROBUST_KERNELS:
-            bad("landmark_robust", "must be none, huber or cauchy")
-        if self.factorization not in FACTORIZATIONS:
-            bad("factorization", "must be CHOLESKY or QR")
-        if self.incremental_factorization not in FACTORIZATIONS:
-            bad("incremental_factorization", "must be CHOLESKY or QR")
-        for key in ("prior_accel_bias_sigma", "prior_gyro_bias_sigma"):
-            v = getattr(self, key)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                bad(key, f"must be a finite number >= 0 (0 = from the IMU spec), got {v!r}")
-        if not self.online_covariance_interval_s >= 0:
-            bad("online_covariance_interval_s", "must be >= 0")
+        c = SectionChecker(self, "graph")
+        c.one_of("gnss_robust", ROBUST_KERNELS)
+        c.one_of("landmark_robust", ROBUST_KERNELS)
+        c.one_of("factorization", FACTORIZATIONS)
+        c.one_of("incremental_factorization", FACTORIZATIONS)
+        c.one_of("fixed_lag_kind", FIXED_LAG_KINDS)
+        c.nonnegative("prior_accel_bias_sigma", "prior_gyro_bias_sigma", "gnss_gate_max_reject_s",
+                      "gnss_gate_floor_m")
+        c.finite("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad")
+        legacy_none(self, negative=("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad"),
+                    zero=("prior_accel_bias_sigma", "prior_gyro_bias_sigma"))
+        c.sigmas_bounded()
+        c.positive("keyframe_dt_s", "gnss_robust_k", "landmark_robust_k", "prior_tilt_sigma_deg",
+                   "prior_yaw_sigma_deg", "prior_vel_sigma_mps", "fixed_lag_s",
+                   "isam2_relinearize_threshold", "landmark_min_parallax_deg",
+                   "isam2_position_threshold_m", "isam2_velocity_threshold_mps",
+                   "isam2_landmark_threshold_m", "isam2_wildfire_threshold",
+                   "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps",
+                   "zero_rotation_sigma_dph", "landmark_online_window_s")
         if not (0.0 <= self.gnss_gate_prob < 1.0):
-            bad("gnss_gate_prob", f"must be in [0, 1) (0 = no gate), got {self.gnss_gate_prob!r}")
-        for key in ("gnss_gate_max_reject_s", "gnss_gate_floor_m"):
-            v = getattr(self, key)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                bad(key, f"must be a finite number >= 0, got {v!r}")
-        if self.fixed_lag_kind not in FIXED_LAG_KINDS:
-            bad("fixed_lag_kind", "must be incremental or batch")
-        for key in ("gnss_robust_k", "landmark_robust_k", "prior_tilt_sigma_deg",
-                    "prior_yaw_sigma_deg", "prior_vel_sigma_mps", "fixed_lag_s",
-                    "isam2_relinearize_threshold", "landmark_min_parallax_deg",
-                    "isam2_position_threshold_m", "isam2_velocity_threshold_mps",
-                    "isam2_landmark_threshold_m", "isam2_wildfire_threshold",
-                    "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps",
-                    "zero_rotation_sigma_dph"):
-            v = getattr(self, key)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                bad(key, f"must be a finite number > 0, got {v!r}")
+            c.fail("gnss_gate_prob", f"must be in [0, 1) (0 = no gate), got {self.gnss_gate_prob!r}")
+        for key in ("online_covariance_interval_s", "landmark_min_interval_s",
+                    "landmark_covariance_interval_s", "covariance_interval_s"):
+            if not getattr(self, key) >= 0:
+                c.fail(key, "must be >= 0")
         if not (math.isfinite(self.integration_sigma) and self.integration_sigma ** 2 >= 1e-7):
-            bad("integration_sigma", "must be >= 3.2e-4 (variance >= 1e-7; see docs/graph.md)")
+            c.fail("integration_sigma", "must be >= 3.2e-4 (variance >= 1e-7; see docs/graph.md)")
         if self.estimate_imu_scale_misalignment and self.unmodelled_imu_errors:
-            bad("estimate_imu_scale_misalignment",
-                "estimating the scale factors/misalignments excludes unmodelled_imu_errors")
-        for key in ("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad"):
-            if not math.isfinite(getattr(self, key)):
-                bad(key, "must be a finite number (negative: from the IMU spec)")
-        if not self.landmark_min_interval_s >= 0:
-            bad("landmark_min_interval_s", "must be >= 0")
-        if not self.landmark_covariance_interval_s >= 0:
-            bad("landmark_covariance_interval_s", "must be >= 0")
+            c.fail("estimate_imu_scale_misalignment",
+                   "estimating the scale factors/misalignments excludes unmodelled_imu_errors")
         if not (isinstance(self.landmark_online_max_active, int) and self.landmark_online_max_active >= 0):
-            bad("landmark_online_max_active", "must be an integer >= 0 (0 = no cap)")
-        if not (math.isfinite(self.landmark_online_window_s) and self.landmark_online_window_s > 0):
-            bad("landmark_online_window_s", "must be a finite number > 0")
-        if not self.covariance_interval_s >= 0:
-            bad("covariance_interval_s", "must be >= 0")
+            c.fail("landmark_online_max_active", "must be an integer >= 0 (0 = no cap)")
         if not (self.lm_max_iterations >= 1 and self.isam2_relinearize_skip >= 1):
-            bad("lm_max_iterations", "iteration counts must be >= 1")
+            c.fail("lm_max_iterations", "iteration counts must be >= 1")

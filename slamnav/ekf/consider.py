@@ -44,6 +44,7 @@ import numpy as np
 from ..types import G0_STD, ImuNoiseSpec
 from ..units import DPH_TO_RPS, PPM_TO_RATIO
 from ..config.ekf import CONSIDER_KINDS, EkfConfig, parse_consider_states
+from ..imu_belief import misalign_sigma
 
 
 #: accelerometer misalignments held by the accel_misalign block (paper's delta_yx, delta_yz,
@@ -67,27 +68,24 @@ class ConsiderNoise:
         return ConsiderNoise(z, z.copy(), np.zeros(3), z.copy(), float(tau))
 
 
-def _sigma(value: float, default: float, scale: float) -> float:
-    """Negative: the default; otherwise value * scale (0 switches the term off)."""
-    return default if value < 0 else value * scale
+def _sigma(value: float | None, default: float, scale: float) -> float:
+    """None: the default; otherwise value * scale (0 switches the term off)."""
+    return default if value is None else value * scale
 
 
 def gyro_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     """1-sigma (rad) of the gyro non-orthogonality terms: ``ekf.gyro_misalign_sigma_mrad`` when
-    >= 0, else the noise spec's ``gyro_misalign_sigma`` when known, else 3 x the gyro
+    set, else the noise spec's ``gyro_misalign_sigma`` when known, else 3 x the gyro
     scale-factor sigma, at most 0.5 mrad."""
-    if cfg.gyro_misalign_sigma_mrad >= 0:
-        return cfg.gyro_misalign_sigma_mrad * 1e-3
-    if math.isfinite(noise.gyro_misalign_sigma):
-        return noise.gyro_misalign_sigma
-    return min(3.0 * scale_sigmas(cfg, noise)[0], 0.5e-3)
+    return misalign_sigma(cfg.gyro_misalign_sigma_mrad, scale_sigmas(cfg, noise)[0],
+                          noise.gyro_misalign_sigma)
 
 
 def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     """1-sigma (rad) of the accelerometer misalignments (the prior of the estimated ones and the
-    consider magnitude of the others): ``ekf.accel_misalign_sigma_mrad`` when >= 0, else the
+    consider magnitude of the others): ``ekf.accel_misalign_sigma_mrad`` when set, else the
     noise spec's ``accel_misalign_sigma`` when known, else 1 mrad."""
-    if cfg.accel_misalign_sigma_mrad >= 0:
+    if cfg.accel_misalign_sigma_mrad is not None:
         return cfg.accel_misalign_sigma_mrad * 1e-3
     if math.isfinite(noise.accel_misalign_sigma):
         return noise.accel_misalign_sigma
@@ -97,7 +95,7 @@ def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
 def gyro_gdep_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
     """1-sigma of the g-dependent gyro drift, rad/s per g: ``ekf.gyro_gdep_sigma_dph_per_g``
     when set, else the gyro bias's total sigma (turn-on and in-run) per g."""
-    return (cfg.gyro_gdep_sigma_dph_per_g * DPH_TO_RPS if cfg.gyro_gdep_sigma_dph_per_g
+    return (cfg.gyro_gdep_sigma_dph_per_g * DPH_TO_RPS if cfg.gyro_gdep_sigma_dph_per_g is not None
             else noise.gyro_bias_total_sigma)
 
 

@@ -127,10 +127,10 @@ def parse_blocks(states: str) -> tuple[str, ...]:
     return names
 
 
-def _inrun(value: float, unit: float, sigma: float) -> float:
-    """The in-run bias instability driving a bias state (SI): ``value`` in ``unit`` when
-    ``value >= 0`` (the ``ekf.*_bias_instability_*`` override), else the spec's ``sigma``."""
-    return value * unit if value >= 0 else sigma
+def _inrun(value: float | None, unit: float, sigma: float) -> float:
+    """The in-run bias instability driving a bias state (SI): ``value`` in ``unit`` when set
+    (the ``ekf.*_bias_instability_*`` override), else the spec's ``sigma``."""
+    return sigma if value is None else value * unit
 
 
 def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec,

@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import frames
 from ..errors import EstimatorError
+from ..imu_belief import misalign_sigma
 from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, warning_text
 from ..types import FlightLog, ImuNoiseSpec
@@ -183,18 +184,6 @@ def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
     return dataclasses.replace(noise, gyro_bias_sigma=noise.gyro_bias_total_sigma,
                                accel_bias_sigma=noise.accel_bias_total_sigma,
                                gyro_bias_turn_on_sigma=0.0, accel_bias_turn_on_sigma=0.0)
-
-
-def misalign_sigma(cfg_mrad: float, scale_sigma: float, spec_sigma: float = math.nan) -> float:
-    """Misalignment 1-sigma (rad) of the unmodelled-error inflation and of the estimated
-    misalignments' prior: the configured mrad; when negative the noise spec's misalignment
-    sigma ``spec_sigma`` when it knows one; else 3 x the spec's scale-factor sigma, at most
-    0.5 mrad (the EKF's rule)."""
-    if cfg_mrad >= 0:
-        return cfg_mrad * 1e-3
-    if math.isfinite(spec_sigma):
-        return spec_sigma
-    return min(3.0 * scale_sigma, 0.5e-3)
 
 
 def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray,
@@ -384,8 +373,8 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     facs[0].append(fb.velocity_prior_factor(0, vs[0], np.eye(3) * vsig**2))
     # start-up bias prior: the whole bias (turn-on and in-run); its random walk too
     # (graph_bias_noise)
-    sba = cfg.prior_accel_bias_sigma or noise.accel_bias_total_sigma
-    sbg = cfg.prior_gyro_bias_sigma or noise.gyro_bias_total_sigma
+    sba = cfg.prior_accel_bias_sigma if cfg.prior_accel_bias_sigma is not None else noise.accel_bias_total_sigma
+    sbg = cfg.prior_gyro_bias_sigma if cfg.prior_gyro_bias_sigma is not None else noise.gyro_bias_total_sigma
     extra_values: list = []
     if calib:
         extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)
