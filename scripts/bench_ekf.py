@@ -15,21 +15,17 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from slamnav import geo  # noqa: E402
-from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.config.ekf import EkfConfig  # noqa: E402
-from slamnav.ekf.estimator import make_estimator  # noqa: E402
-from slamnav.imu_presets import preset  # noqa: E402
-from slamnav.types import FlightLog, FlightMeta, GnssFixes, ImuSamples, Trajectory  # noqa: E402
+from slamnav import geo
+from slamnav.config import SlamnavConfig
+from slamnav.config.ekf import EkfConfig
+from slamnav.ekf.estimator import make_estimator
+from slamnav.imu_presets import preset
+from slamnav.types import FlightLog, FlightMeta, GnssFixes, ImuSamples, Trajectory
 
 
 def synthetic_log(hours: float, rate: float = 200.0, seed: int = 0) -> FlightLog:

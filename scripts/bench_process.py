@@ -29,9 +29,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from slamnav.sim.textlog_case import write_car_size_log  # noqa: E402
+from slamnav.sim.textlog_case import write_car_size_log
 TARGETS_S = {"ekf": 2.0, "batch": 3.0}
 TARGET_RSS_MB = 200.0
 

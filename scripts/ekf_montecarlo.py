@@ -33,20 +33,18 @@ block's own marginal covariance, so the blocks do not sum exactly to the total) 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.stats import chi2
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from slamnav import frames, geo  # noqa: E402
-from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.config.ekf import EkfConfig  # noqa: E402
-from slamnav.ekf.estimator import make_estimator  # noqa: E402
+from slamnav.config import SlamnavConfig
+from slamnav.config.ekf import EkfConfig
+from slamnav.configtools import parse_overrides
+from slamnav.ekf.estimator import make_estimator
+from slamnav.eval.consistency import nees_quadratic
+from slamnav.eval.errors import errors_at_cov_epochs
+from slamnav.sim.ablation import legacy_belief, with_imu_errors
 
 
 #: diagnosis blocks of the 9 navigation states [dp_n, dv_n, dtheta_n]
@@ -54,63 +52,20 @@ BLOCKS = {"posH": [0, 1], "posV": [2], "velH": [3, 4], "velV": [5], "tilt": [6, 
 WINDOWS = (30, 60, 80, 120, 140, 170, 200, 230, 260, 280, 300, 320, 345)
 
 
-def nav_errors(traj, truth):
-    """(E, 9) estimate-minus-truth [dp_n, dv_n, dtheta_n] at the covariance epochs."""
-    k = np.searchsorted(truth.t, traj.cov_t)
-    ktr = np.searchsorted(traj.t, traj.cov_t)
-    e = np.concatenate([
-        geo.lla_diff_to_ned(traj.lla[ktr], truth.lla[k]),
-        traj.vel_n[ktr] - truth.vel_n[k],
-        frames.attitude_error_n(traj.R_nb[ktr], truth.R_nb[k])], axis=1)
-    return e
-
-
 def nees(e, P, idx=None):
     """NEES of the states ``idx`` (all 9 by default) per epoch."""
     if idx is not None:
         e, P = e[..., idx], P[..., idx, :][..., idx]
-    return np.einsum("ni,ni->n", e, np.linalg.solve(P, e[..., None])[..., 0])
+    return nees_quadratic(e, P)
 
 
-def nees_series(traj, truth):
-    return nees(nav_errors(traj, truth), traj.nav_cov)
-
-
-def legacy_belief(noise):
-    """The noise spec the simulator's belief gave before the turn-on / misalignment fields: the
-    turn-on sigma as the single Gauss-Markov bias sigma, no turn-on part, misalignments
-    unknown (the EKF's defaults)."""
-    import dataclasses
-    import math
-    return dataclasses.replace(
-        noise, gyro_bias_sigma=noise.gyro_bias_turn_on_sigma or noise.gyro_bias_sigma,
-        accel_bias_sigma=noise.accel_bias_turn_on_sigma or noise.accel_bias_sigma,
-        gyro_bias_turn_on_sigma=0.0, accel_bias_turn_on_sigma=0.0,
-        gyro_misalign_sigma=math.nan, accel_misalign_sigma=math.nan)
-
-
-def ekf_overrides(sc, states, consider_states=None, sets=()) -> dict:
+def ekf_overrides(states, consider_states=None, sets=()) -> dict:
     """The [ekf] fields of the command line: ``--states``, ``--consider-states`` and
     ``--set KEY=VALUE`` (TOML values)."""
-    import tomllib
     over = {"states": states}
     if consider_states is not None:
         over["consider_states"] = consider_states
-    for kv in sets:
-        k, v = kv.split("=", 1)
-        over[k.strip()] = tomllib.loads(f"x = {v}")["x"]
-    return over
-
-
-def truth_overrides(sc, sets=()):
-    """The scenario with ``--truth KEY=VALUE`` applied to its ``[imu.errors]`` magnitudes."""
-    import dataclasses
-    kw = ekf_overrides(sc, None, None, sets)
-    kw.pop("states")
-    if not kw:
-        return sc
-    errors = dataclasses.replace(sc.imu.errors, **kw)
-    return dataclasses.replace(sc, imu=dataclasses.replace(sc.imu, errors=errors))
+    return {**over, **parse_overrides(sets)}
 
 
 def run_one(sc, seed, cfg, estimator, duration, legacy=False):
@@ -124,7 +79,7 @@ def run_one(sc, seed, cfg, estimator, duration, legacy=False):
     res = make_estimator(estimator).run(run_log, cfg)
     tr = res.trajectory
     nis = res.diagnostics.series["gnss_nis"]
-    e = nav_errors(tr, log.truth)
+    e = errors_at_cov_epochs(tr, log.truth)
     blocks = {b: nees(e, tr.nav_cov, i) for b, i in BLOCKS.items()}
     return tr.cov_t, nees(e, tr.nav_cov), nis.t, np.asarray(nis.values, float), blocks
 
@@ -151,8 +106,8 @@ def main() -> None:
                     help="override a simulated [imu.errors] magnitude (ablation; repeatable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path
-    sc = truth_overrides(load_scenario(scenario_path(args.scenario)), args.truth)
-    over = ekf_overrides(sc, args.states, args.consider_states, args.set)
+    sc = with_imu_errors(load_scenario(scenario_path(args.scenario)), parse_overrides(args.truth))
+    over = ekf_overrides(args.states, args.consider_states, args.set)
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     t0 = time.perf_counter()
     sets = [run_set(sc, s0, args, cfg) for s0 in args.seed0]

@@ -9,21 +9,17 @@ a change to the filter's model on flights other than paper_uav (MEMS IMUs, long 
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
-
-from ekf_montecarlo import ekf_overrides, nav_errors, nees  # noqa: E402
-from slamnav import geo  # noqa: E402
-from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.config.ekf import EkfConfig  # noqa: E402
-from slamnav.ekf.estimator import make_estimator  # noqa: E402
-from slamnav.sim import load_scenario, scenario_path, simulate  # noqa: E402
+from slamnav import geo
+from slamnav.config import SlamnavConfig
+from slamnav.config.ekf import EkfConfig
+from slamnav.configtools import parse_overrides
+from slamnav.ekf.estimator import make_estimator
+from slamnav.eval.consistency import nees_quadratic
+from slamnav.eval.errors import errors_at_cov_epochs
+from slamnav.sim import load_scenario, scenario_path, simulate
 
 
 def main() -> None:
@@ -37,15 +33,14 @@ def main() -> None:
           f"{'NEES':>6s}")
     for name in args.scenarios:
         sc = load_scenario(scenario_path(name))
-        over = ekf_overrides(sc, EkfConfig().states, None, args.set)
-        cfg = SlamnavConfig(ekf=EkfConfig(**over))
+        cfg = SlamnavConfig(ekf=EkfConfig(**parse_overrides(args.set)))
         for seed in args.seeds:
             log = simulate(sc, seed=seed)
             tr = make_estimator("ekf").run(log.without_truth(), cfg).trajectory
             k = np.minimum(np.searchsorted(log.truth.t, tr.t), log.truth.t.size - 1)
             dp = geo.lla_diff_to_ned(tr.lla, log.truth.lla[k])
             dh = np.hypot(dp[:, 0], dp[:, 1])
-            ne = nees(nav_errors(tr, log.truth), tr.nav_cov)
+            ne = nees_quadratic(errors_at_cov_epochs(tr, log.truth), tr.nav_cov)
             print(f"{name:14s} {sc.imu.grade:16s} {seed:4d} {np.sqrt(np.mean(dh ** 2)):9.3f} "
                   f"{dh.max():8.2f} {ne[tr.cov_t > 30.0].mean():6.2f}", flush=True)
 

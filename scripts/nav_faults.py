@@ -12,22 +12,16 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import sys
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "scripts"))
-
-from real_data_regression import antenna_errors  # noqa: E402
-
-from slamnav.config import default_config  # noqa: E402
-from slamnav.estimator import get_estimator  # noqa: E402
-from slamnav.io.manifest import load_manifest  # noqa: E402
-from slamnav.resources import walk_manifest  # noqa: E402
-from slamnav.sim import nav_faults as nf  # noqa: E402
+from slamnav.config import default_config
+from slamnav.estimator import get_estimator
+from slamnav.eval.errors import antenna_errors
+from slamnav.io.manifest import load_manifest
+from slamnav.resources import walk_manifest
+from slamnav.sim import nav_faults as nf
 
 WINDOW_S = 5.0
 

@@ -36,18 +36,15 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from slamnav.config import default_config  # noqa: E402
-from slamnav.errors import SlamnavError  # noqa: E402
-from slamnav.estimator import ESTIMATOR_NAMES  # noqa: E402
-from slamnav.eval.align import interpolate_trajectory  # noqa: E402
-from slamnav.geo import lla_diff_to_ned, lla_to_enu, ned_offset_to_lla  # noqa: E402
-from slamnav.io.manifest import load_manifest  # noqa: E402
-from slamnav.pipeline import run_log_to_dir  # noqa: E402
-from slamnav.resources import walk_manifest  # noqa: E402
-from slamnav.types import FlightLog, Trajectory  # noqa: E402
+from slamnav.config import default_config
+from slamnav.errors import SlamnavError
+from slamnav.estimator import ESTIMATOR_NAMES
+from slamnav.eval.errors import antenna_errors
+from slamnav.geo import lla_to_enu
+from slamnav.io.manifest import load_manifest
+from slamnav.pipeline import run_log_to_dir
+from slamnav.resources import walk_manifest
+from slamnav.types import FlightLog, Trajectory
 
 log = logging.getLogger("real_data_regression")
 
@@ -87,19 +84,6 @@ def gtsam_data_dir() -> Path:
 
 
 # ----------------------------------------------------------------- scoring
-
-def antenna_errors(tr: Trajectory, t_ref: np.ndarray, lla_ref: np.ndarray,
-                   lever_arm_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(times, NED errors) of the estimated antenna at the reference epochs inside ``tr``."""
-    m = (t_ref >= tr.t[0]) & (t_ref <= tr.t[-1])
-    t = t_ref[m]
-    if t.size == 0:
-        return t, np.zeros((0, 3))
-    est = interpolate_trajectory(tr, t)
-    arm_n = np.einsum("kij,j->ki", est.R_nb, lever_arm_b)
-    ant = ned_offset_to_lla(est.lla, arm_n)
-    return t, lla_diff_to_ned(ant, lla_ref[m])
-
 
 def _hrms(e: np.ndarray) -> float:
     return float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))) if len(e) else float("nan")

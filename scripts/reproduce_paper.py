@@ -34,24 +34,24 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from slamnav import frames, geo
+from slamnav.config import SlamnavConfig
+from slamnav.config.ekf import EkfConfig
+from slamnav.configtools import parse_overrides
+from slamnav.ekf.estimator import initial_state
+from slamnav.ekf.filter import run_forward
+from slamnav.ekf.inputs import clean_imu
+from slamnav.ekf.states import build_layout
+from slamnav.ins.mechanization import ImuErrorParams, NavState, increments_from_rates, mechanize
+from slamnav.progress import NULL_PROGRESS
+from slamnav.sim.ablation import legacy_belief, with_imu_errors
+from slamnav.units import RATIO_TO_PPM, RPS_TO_DPH
 
-from slamnav import frames, geo  # noqa: E402
-from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.config.ekf import EkfConfig  # noqa: E402
-from slamnav.ekf.estimator import initial_state  # noqa: E402
-from slamnav.ekf.filter import run_forward  # noqa: E402
-from slamnav.ekf.inputs import clean_imu  # noqa: E402
-from slamnav.ekf.states import build_layout  # noqa: E402
-from slamnav.ins.mechanization import ImuErrorParams, NavState, increments_from_rates, mechanize  # noqa: E402
-from slamnav.progress import NULL_PROGRESS  # noqa: E402
-from slamnav.units import RATIO_TO_PPM, RPS_TO_DPH  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 T_OUT0, T_OUT1 = 200.0, 260.0
 PARAM_NAMES = [f"{b}_{a}" for b in ("gyro_bias", "gyro_scale", "accel_bias", "accel_scale",
@@ -92,8 +92,7 @@ AIDED = "aided (estimates from the GNSS session)"
 def noise_free(sc):
     """The scenario with the IMU's white noise (ARW, VRW) switched off: the same seed then gives
     the same flight, the same drawn instrument errors and in-run bias, the same GNSS."""
-    from ekf_montecarlo import truth_overrides
-    return truth_overrides(sc, ["gyro_arw_deg_per_sqrt_h=0.0", "accel_vrw_mps_per_sqrt_h=0.0"])
+    return with_imu_errors(sc, {"gyro_arw_deg_per_sqrt_h": 0.0, "accel_vrw_mps_per_sqrt_h": 0.0})
 
 
 def arw_drift_rms(sc, T):
@@ -157,6 +156,39 @@ def rms_ratio(pairs) -> np.ndarray:
     un = np.array([a for a, _ in pairs])
     ai = np.array([b for _, b in pairs])
     return np.sqrt(np.mean(un ** 2, 0)) / np.sqrt(np.mean(ai ** 2, 0))
+
+
+def drift_attribution(sc, cfg, seeds) -> None:
+    """Attribution of the aided outage drift of section 3: the free-inertial drift over the 60 s
+    outage with the filter's instrument-error estimates at 200 s, started from the filter's
+    state, from it with the true yaw, with the true attitude, and with the true attitude and
+    velocity; per seed and the RMS over the seeds."""
+    from slamnav.sim import simulate
+    res = {k: [] for k in ("filter", "true_yaw", "true_att", "true_att_vel")}
+    for seed in seeds:
+        log = simulate(sc, seed=seed)
+        t, fwd, _layout, _align = run_filter(log, cfg)
+        tr = log.truth
+        k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
+        k260 = int(np.searchsorted(t, T_OUT1))
+        ks = np.searchsorted(fwd.par_k, np.arange(t.size), side="right") - 1
+        par, nav = fwd.par_hist[ks[k200]], fwd.nav[k200]
+        q_f = nav[6:10]
+        e_f, e_t = frames.quat_to_euler(q_f), frames.quat_to_euler(tr.q_nb[k200])
+        q_yaw = frames.euler_to_quat(np.array([e_f[0], e_f[1], e_t[2]]))
+        variants = {"filter": (nav[0:3], nav[3:6], q_f), "true_yaw": (nav[0:3], nav[3:6], q_yaw),
+                    "true_att": (nav[0:3], nav[3:6], tr.q_nb[k200]),
+                    "true_att_vel": (nav[0:3], tr.vel_n[k200], tr.q_nb[k200])}
+        for k, (lla, v, q) in variants.items():
+            p, _v, _ = free_inertial(log, k200, k260, par, cfg.ekf.rate_integration,
+                                     NavState(lla, v, q))
+            res[k].append(np.hypot(p[-1, 0], p[-1, 1]))
+        yaw_err = np.degrees(frames.attitude_error_n(frames.quat_to_dcm(q_f[None]),
+                                                     tr.R_nb[k200:k200 + 1]))[0].round(3)
+        print(seed, " ".join(f"{k}={res[k][-1]:.2f}" for k in res), "yaw err deg", yaw_err,
+              flush=True)
+    for k in res:
+        print(k, "RMS horiz drift", np.sqrt(np.mean(np.square(res[k]))).round(2))
 
 
 def ensemble(args, sc, cfg) -> None:
@@ -232,9 +264,12 @@ def main() -> None:
     ap.add_argument("--fig", default=str(ROOT / "docs" / "img" / "paper_fig1.png"))
     ap.add_argument("--legacy-belief", action="store_true",
                     help="tell the filter the pre-turn-on noise spec "
-                         "(ekf_montecarlo.legacy_belief)")
+                         "(slamnav.sim.ablation.legacy_belief)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="any other [ekf] field, value parsed as TOML (repeatable)")
+    ap.add_argument("--drift-attribution", type=int, default=0, metavar="N",
+                    help="only the attribution of the aided outage drift (section 3) over N "
+                         "flights from --seed (docs/ekf.md; 20 from seed 1 there)")
     ap.add_argument("--seeds", type=int, default=0,
                     help="only section 3, over this many flights from --seed: RMS over the flights")
     ap.add_argument("--truth", action="append", default=[], metavar="KEY=VALUE",
@@ -248,22 +283,23 @@ def main() -> None:
                          "replaced by 80 s of straight flight so the plan stays flyable)")
     args = ap.parse_args()
     from slamnav.sim import load_scenario, scenario_path, simulate
-    from ekf_montecarlo import truth_overrides
-    sc = sensitivity_scenario(truth_overrides(load_scenario(scenario_path("paper_uav")),
-                                              args.truth), args)
+    sc = sensitivity_scenario(with_imu_errors(load_scenario(scenario_path("paper_uav")),
+                                              parse_overrides(args.truth)), args)
     log = simulate(sc, seed=args.seed)
-    from ekf_montecarlo import ekf_overrides, legacy_belief
     if args.legacy_belief:
         import dataclasses
         log = log.replace(meta=dataclasses.replace(
             log.meta, imu_noise=legacy_belief(log.meta.imu_noise)))
         print("noise spec: legacy belief (turn-on sigma as the Gauss-Markov sigma)")
-    over = ekf_overrides(sc, args.states, None, args.set)
+    over = {"states": args.states, **parse_overrides(args.set)}
     cfg = SlamnavConfig(ekf=EkfConfig(**over))
     if len(over) > 1:
         print(f"[ekf] overrides: {over}")
     if args.seeds:
         ensemble(args, sc, cfg)
+        return
+    if args.drift_attribution:
+        drift_attribution(sc, cfg, range(args.seed, args.seed + args.drift_attribution))
         return
     t, fwd, layout, align = run_filter(log, cfg)
     tr = log.truth

@@ -48,13 +48,16 @@ def nees_series(err: NavErrors, cov_t: np.ndarray, nav_cov: np.ndarray) -> NeesS
     P = np.asarray(nav_cov, float)[k]
     E = _error_matrix(err)
     e = np.column_stack([np.interp(t, err.t, E[:, j]) for j in range(9)])
-    nees = _quad(e, P)
-    nees_pos = _quad(e[:, :3], P[:, :3, :3])
+    nees = nees_quadratic(e, P)
+    nees_pos = nees_quadratic(e[:, :3], P[:, :3, :3])
     return NeesSeries(t=t, nees=nees, nees_pos=nees_pos)
 
 
-def _quad(e: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """``e_k^T P_k^-1 e_k`` per row, via a symmetric solve (pseudo-inverse where singular)."""
+def nees_quadratic(e: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``e_k^T P_k^-1 e_k`` per row of the stacks ``e`` (K, d) and ``P`` (K, d, d), via a
+    symmetric solve (pseudo-inverse where singular): the one NEES quadratic form of slamnav."""
+    if e.shape[0] == 0:
+        return np.zeros(0)
     Ps = 0.5 * (P + np.swapaxes(P, 1, 2))
     try:
         x = np.linalg.solve(Ps, e[..., None])[..., 0]

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..frames import attitude_error_n, ned_to_nue, quat_to_dcm, quat_to_euler, wrap_pi
-from ..geo import lla_diff_to_ned
+from ..geo import lla_diff_to_ned, ned_offset_to_lla
 from ..types import Trajectory
-from .align import match_truth
+from .align import interpolate_trajectory, match_truth
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,3 +81,27 @@ def rms(x: np.ndarray, axis=0) -> np.ndarray | float:
     if x.size == 0:
         return float("nan")
     return np.sqrt(np.mean(x * x, axis=axis))
+
+
+def errors_at_cov_epochs(est: Trajectory, truth: Trajectory) -> np.ndarray:
+    """(E, 9) estimate-minus-truth ``[dp_n, dv_n, dtheta_n]`` at the covariance epochs
+    ``est.cov_t`` (each an estimate epoch and a truth epoch: a simulated run's)."""
+    k = np.searchsorted(truth.t, est.cov_t)
+    ktr = np.searchsorted(est.t, est.cov_t)
+    return np.concatenate([
+        lla_diff_to_ned(est.lla[ktr], truth.lla[k]),
+        est.vel_n[ktr] - truth.vel_n[k],
+        attitude_error_n(est.R_nb[ktr], truth.R_nb[k])], axis=1)
+
+
+def antenna_errors(tr: Trajectory, t_ref: np.ndarray, lla_ref: np.ndarray,
+                   lever_arm_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(times, NED errors) of the estimated antenna (``lever_arm_b`` from the IMU, body FRD) at
+    the reference epochs inside ``tr`` against the reference positions ``lla_ref``."""
+    m = (t_ref >= tr.t[0]) & (t_ref <= tr.t[-1])
+    t = t_ref[m]
+    if t.size == 0:
+        return t, np.zeros((0, 3))
+    est = interpolate_trajectory(tr, t)
+    arm_n = np.einsum("kij,j->ki", est.R_nb, lever_arm_b)
+    return t, lla_diff_to_ned(ned_offset_to_lla(est.lla, arm_n), lla_ref[m])

@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import SlamnavError
 from ..types import FlightLog, LandmarkMap, Trajectory
 from ..units import MPS2_TO_MG, PPM_TO_RATIO, RAD_TO_ARCSEC, RPS_TO_DPH
-from .consistency import NAV_DOF, fraction_inside, nees_diag_series, nees_series
+from .consistency import NAV_DOF, fraction_inside, nees_diag_series, nees_quadratic, nees_series
 from .align import match_truth
 from .errors import NavErrors, nav_errors, nav_errors_matched, rms
 from .outage import find_outages, outage_errors, outage_summary
@@ -181,7 +181,7 @@ def map_metrics(est: LandmarkMap, truth: LandmarkMap) -> dict[str, float | int]:
     out["map_v_rmse_m"] = float(rms(d[:, 2]))
     if est.cov_n is not None:
         P = est.cov_n[ie]
-        out["map_nees_mean"] = float(np.mean([di @ np.linalg.solve(Pi, di) for di, Pi in zip(d, P)]))
+        out["map_nees_mean"] = float(np.mean(nees_quadratic(d, P)))
     elif est.sigma_n is not None:
         out["map_nees_mean"] = float(np.mean(np.sum((d / est.sigma_n[ie]) ** 2, axis=1)))
     return out

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SlamnavError
+from ..eval.consistency import nees_quadratic
 from ..io.atomic import atomic_path
 from ..types import Trajectory
 
@@ -63,15 +64,6 @@ def thin_epochs(t: np.ndarray, max_rate_hz: float) -> np.ndarray:
         return np.arange(t.size)
     b = np.floor((t - t[0]) * max_rate_hz + 1e-9).astype(np.int64)
     return np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
-
-
-def block_nees(e: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """``e_k^T P_k^-1 e_k`` for stacks ``e`` (K, d) and ``P`` (K, d, d)."""
-    if e.shape[0] == 0:
-        return np.zeros(0)
-    Ps = 0.5 * (P + np.swapaxes(P, 1, 2))
-    x = np.linalg.solve(Ps, e[..., None])[..., 0]
-    return np.einsum("kd,kd->k", e, x)
 
 
 def nis_arrays(result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -156,8 +148,8 @@ def run_series(truth: Trajectory, result, *, max_rate_hz: float = MAX_RATE_HZ) -
     nan = np.full(t.size, np.nan)
     if P is not None:
         sigma = np.sqrt(np.clip(np.diagonal(P, axis1=1, axis2=2), 0.0, None))
-        nees = block_nees(e, P)
-        blocks = {b: block_nees(e[:, s], P[:, s, s]) for b, s in NAV_BLOCKS.items()}
+        nees = nees_quadratic(e, P)
+        blocks = {b: nees_quadratic(e[:, s], P[:, s, s]) for b, s in NAV_BLOCKS.items()}
     else:
         sigma = np.full((t.size, 9), np.nan)
         for cols, a in ((slice(0, 3), err.pos_sigma_n), (slice(3, 6), err.vel_sigma_n)):

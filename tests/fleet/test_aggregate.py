@@ -6,7 +6,8 @@ import pytest
 
 from slamnav.errors import SlamnavError
 from slamnav.fleet.aggregate import aggregate, epoch_table, mean_chi2_bounds
-from slamnav.fleet.runseries import RunSeries, block_nees, thin_epochs
+from slamnav.eval.consistency import nees_quadratic as block_nees
+from slamnav.fleet.runseries import RunSeries, thin_epochs
 
 
 def _runs(rng, n_runs, K, scale=1.0, nis_dof=None):

@@ -1,42 +1,31 @@
-"""KITTI regression (gtsam wheel's real car data, scripts/kitti_gtsam.py): the graph against gtsam's
-own IMUKittiExampleGPS run with QR in the same test, on the same held-out fixes."""
+"""KITTI regression (gtsam wheel's real car data, slamnav/eval/kitti_example.py read through the
+KITTI reader; scripts/kitti_gtsam.py): the graph against gtsam's own IMUKittiExampleGPS run with
+QR in the same test, on the same held-out fixes."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from slamnav import frames
+from slamnav.eval import kitti_example as kg
 from slamnav.graph.estimator import make_estimator
+from slamnav.graph.kitti_reference import example_data_files, run_reference
 from slamnav.progress import Progress
 
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "kitti_gtsam.py"
+
+@pytest.fixture(scope="module")
+def case():
+    return kg.load_case(*example_data_files(), 10, "example")
 
 
 @pytest.fixture(scope="module")
-def kg():
-    spec = importlib.util.spec_from_file_location("kitti_gtsam", _SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
-
-
-@pytest.fixture(scope="module")
-def case(kg):
-    return kg.load(10, "example")
-
-
-@pytest.fixture(scope="module")
-def reference_rms(kg, case):
-    rms, _ = kg.run_reference(10, case.rows_held)
+def reference_rms(case):
+    rms, _ = run_reference(10, case.rows_held)
     return rms
 
 
-def test_selection_is_the_examples(kg, case):
+def test_selection_is_the_examples(case):
     # 470 rows (row 0 garbage); the example: GPS factor at rows i % 10 == 0 and its start-up position prior at row 1
     rows_used = np.flatnonzero(kg.used_rows(470, 10, "example"))
     assert rows_used[0] == 1 and np.array_equal(rows_used[1:], np.arange(10, 470, 10))
@@ -71,7 +60,7 @@ def test_imu_axes_match_the_gps_track(case):
     assert frames.flu_to_frd(np.array([[1.0, 2.0, 3.0]]))[0] == pytest.approx([1.0, -2.0, -3.0])
 
 
-def test_batch_and_isam2_beat_gtsams_example(kg, case, reference_rms):
+def test_batch_and_isam2_beat_gtsams_example(case, reference_rms):
     cfg = kg.example_config()
     rb = make_estimator("batch").run(case.log, cfg, Progress())
     ri = make_estimator("isam2").run(case.log, cfg, Progress())
@@ -79,7 +68,8 @@ def test_batch_and_isam2_beat_gtsams_example(kg, case, reference_rms):
     s = ri.extra_trajectories["smoothed"]
     rms_i, _ = kg.held_out_rms(s.t, s.lla, case.t_held, case.lla_held)
     assert n == case.rows_held.size
-    # measured 2026-12-13: example 0.809 m, batch 0.763 m, isam2 smoothed 0.762-0.763 m
+    # measured 2026-12-13: example 0.809 m, batch 0.763 m, isam2 smoothed 0.762-0.763 m (the
+    # same through the reader since its samples are stamped at their interval's start)
     assert 0.6 < reference_rms < 1.0
     assert rms_b <= reference_rms
     assert rms_i <= reference_rms
