@@ -225,18 +225,12 @@ def export(run_dir: Path = typer.Argument(..., help="A finished run folder (traj
            fmt: str = typer.Option(..., "--format", "-f", help="tum | rtklib-pos | geojson | kml"),
            out: Path = typer.Option(..., "--out", help="File to write.")):
     """Export a run's trajectory (and map) to TUM, RTKLIB .pos, GeoJSON or KML."""
-    import json
     from .io import exporters
+    from .io.run_files import RunDir
     from .io.trajectory_csv import read_trajectory_csv
     if fmt not in EXPORT_FORMATS:
         raise SlamnavError(f"unknown export format {fmt!r}; choose one of: {', '.join(EXPORT_FORMATS)}")
-    run_json = run_dir / "run.json"
-    if not run_json.is_file():
-        raise SlamnavError(f"{run_dir}: not a finished run folder (no run.json)")
-    try:
-        time_ref = float(json.loads(run_json.read_text()).get("time_ref_s") or 0.0)
-    except ValueError as e:
-        raise SlamnavError(f"{run_json}: not valid JSON ({e})") from None
+    time_ref = RunDir(run_dir).time_ref_s()
     tr = read_trajectory_csv(run_dir / "trajectory.csv", time_ref_s=time_ref)
     lmap = None
     if (run_dir / "map.csv").is_file():

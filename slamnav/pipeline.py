@@ -16,9 +16,7 @@ file but run.json itself). ``import`` and ``load`` are null when the caller pass
 
 from __future__ import annotations
 
-import json
 import logging
-import math
 import os
 import platform
 import resource
@@ -35,8 +33,8 @@ from .config import SlamnavConfig
 from .configtools import to_dict
 from .errors import OutputError, SlamnavError
 from .estimator import RunResult, get_estimator
-from .io.atomic import write_text_atomic
 from .io.logs import load_log
+from .io.run_files import RunDir, write_json
 from .io.run_dir import (RUN_JSON, RunFolder, commit_run_folder, discard_run_folder,
                          extra_trajectory_file, open_run_folder, output_errors)
 from .io.trajectory_csv import write_trajectory_csv
@@ -97,23 +95,6 @@ def _latency_stats(lat) -> dict | None:
     lat = np.asarray(lat, float)
     return {"count": int(lat.size), "median_s": float(np.median(lat)),
             "p95_s": float(np.percentile(lat, 95)), "max_s": float(np.max(lat))}
-
-
-def _jsonable(v):
-    if isinstance(v, (np.floating, float)):
-        f = float(v)
-        return f if math.isfinite(f) else None
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    return v
-
-
-def write_json(path: Path, data: dict) -> None:
-    write_text_atomic(path, json.dumps(_jsonable(data), indent=2, sort_keys=False) + "\n")
 
 
 def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: SlamnavConfig, *,
@@ -233,21 +214,14 @@ def _run_record(log: FlightLog, estimator: str, result: RunResult, config: Slamn
         "extra_trajectory_files": {n: extra_trajectory_file(n)
                                    for n in sorted(result.extra_trajectories)},
         "files": files,
-        "config": to_dict(config),
+        "config": to_dict(config, keep_none=True),
         "host": {"python": platform.python_version(), "machine": platform.machine()},
     }
 
 
 def outputs_complete(out_dir: str | Path) -> bool:
     """True when ``out_dir`` holds a finished run (run.json is written last)."""
-    p = Path(out_dir) / RUN_JSON
-    if not p.is_file():
-        return False
-    try:
-        json.loads(p.read_text())
-    except (OSError, ValueError):
-        return False
-    return (Path(out_dir) / "trajectory.csv").is_file()
+    return RunDir(out_dir).is_complete()
 
 
 def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,

@@ -13,7 +13,6 @@ Writes into ``out_dir`` (default: ``<first run folder's parent>/eval``): ``compa
 
 from __future__ import annotations
 
-import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 from ..errors import LogFormatError, SlamnavError
 from ..geo import lla_to_enu
 from ..io.atomic import write_text_atomic
+from ..io.run_files import RunDir, write_json
 from ..io.trajectory_csv import read_trajectory_csv
 from ..progress import NULL_PROGRESS
 from ..types import FlightLog, LandmarkMap, Trajectory
@@ -65,15 +65,6 @@ class EvalReport:
         return {r.label: r.metrics for r in self.runs}
 
 
-def _read_json(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SlamnavError(f"{path.parent}: not a finished run folder (no {path.name})") from None
-    except ValueError as e:
-        raise LogFormatError(f"not valid JSON ({e})", path=path) from None
-
-
 def _load_log(path: Path) -> FlightLog:
     if path.suffix.lower() == ".toml":
         from ..io.logs import load_log
@@ -82,14 +73,6 @@ def _load_log(path: Path) -> FlightLog:
     if not path.exists():
         raise LogFormatError("log named in run.json not found", path=path)
     return read_flightlog(path)
-
-
-def _log_path(run_dir: Path, run: dict) -> Path:
-    lp = run.get("log")
-    if not lp:
-        raise SlamnavError(f"{run_dir}: run.json names no log; cannot find the truth")
-    p = Path(lp)
-    return p if p.is_absolute() else (run_dir / p).resolve()
 
 
 def evaluate_run_dirs(run_dirs: list[Path], out_dir: Path | None = None,
@@ -110,8 +93,8 @@ def evaluate_run_dirs(run_dirs: list[Path], out_dir: Path | None = None,
         for d in map(Path, run_dirs):
             if not d.is_dir():
                 raise SlamnavError(f"{d}: not a folder")
-            run = _read_json(d / "run.json")
-            lp = _log_path(d, run)
+            rd = RunDir(d)
+            run, lp = rd.run(), rd.log_path()
             if lp not in logs:
                 logs[lp] = _load_log(lp)
             log = logs[lp]
@@ -132,18 +115,9 @@ def evaluate_run_dirs(run_dirs: list[Path], out_dir: Path | None = None,
     txt, md = text_table(table), markdown_table(table)
     write_text_atomic(out_dir / "comparison.txt", txt + "\n")
     write_text_atomic(out_dir / "comparison.md", md + "\n")
-    write_text_atomic(out_dir / "metrics_all.json",
-                      json.dumps(_json_safe(table), indent=2) + "\n")
+    write_json(out_dir / "metrics_all.json", table)
     return EvalReport(runs=runs, table_text=txt, table_markdown=md, plots=plots, out_dir=out_dir,
                       log=main_log)
-
-
-def _json_safe(v):
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    return v
 
 
 def _evaluate_one(d: Path, run: dict, log: FlightLog, labels: set[str], res=None) -> RunEval:
@@ -157,13 +131,13 @@ def _evaluate_one(d: Path, run: dict, log: FlightLog, labels: set[str], res=None
         tr, lm = res.trajectory, res.landmark_map
     else:
         tr = read_trajectory_csv(d / "trajectory.csv", t_ref, label=name)
-    if res is None and (d / "map.csv").exists():
+    rd = RunDir(d)
+    if res is None and rd.map_csv_path.exists():
         from ..mapping.export import read_map_csv
-        lm = read_map_csv(d / "map.csv")
+        lm = read_map_csv(rd.map_csv_path)
     metrics = run_metrics(log, RunResult(estimator=name, trajectory=tr, landmark_map=lm))
-    mj = d / "metrics.json"
-    if mj.exists():
-        stored = _read_json(mj)
+    stored = rd.metrics()
+    if stored is not None:
         metrics.update({k: (float("nan") if v is None else v) for k, v in stored.items()})
     if "wall_time_s" in run and run["wall_time_s"] is not None:
         metrics["wall_s"] = float(run["wall_time_s"])

@@ -20,7 +20,6 @@ refused (the runs would not be comparable).
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 import threading
 import time
@@ -31,6 +30,7 @@ from typing import Mapping
 
 from ..config import SlamnavConfig
 from ..errors import ConfigError, SlamnavError
+from ..io.run_files import read_json, write_json
 from ..progress import NULL_PROGRESS, Progress
 from .aggregate import McAccumulator, McConsistency
 from .batch import check_estimator
@@ -111,8 +111,8 @@ def _check_params(out_dir: Path, params: dict) -> None:
     if not p.is_file():
         return
     try:
-        old = json.loads(p.read_text()).get("params", {})
-    except (OSError, ValueError):
+        old = read_json(p).get("params", {})
+    except (OSError, SlamnavError):
         return
     for k in ("scenario_sha256", "duration_s"):
         if k in old and old[k] != params[k]:
@@ -306,7 +306,6 @@ def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Pat
             epoch_csvs=csvs, rows=final, wall_s=wall, interrupted=interrupted,
             probability=probability,
             settle_s=next(iter(results.values())).settle_s if results else 0.0)
-        from ..pipeline import write_json
         write_json(out_dir / PARAMS_FILE, {"params": params, "wall_s": wall,
                                            "interrupted": interrupted,
                                            "results": {k: v.summary() for k, v in results.items()}})

@@ -11,15 +11,17 @@ Empty cells mean "no value" (no truth, no covariance, failed flight ...).
 from __future__ import annotations
 
 import csv
+import contextlib
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Iterable, Mapping
 
+from ..errors import SlamnavError
 from ..io.atomic import write_text_atomic
+from ..io.run_files import RunDir
 
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
@@ -75,17 +77,14 @@ def scalar_metrics(metrics: Mapping | None) -> dict[str, float | int]:
 
 def read_finished(out_dir: Path) -> tuple[float | None, dict[str, float | int]]:
     """(wall time, scalar metrics) of a complete output folder (run.json, metrics.json)."""
+    rd = RunDir(out_dir)
     wall = None
-    metrics: dict = {}
-    try:
-        wall = json.loads((out_dir / "run.json").read_text()).get("wall_time_s")
-    except (OSError, ValueError):
-        pass
-    try:
-        metrics = json.loads((out_dir / "metrics.json").read_text())
-    except (OSError, ValueError):
-        pass
-    return wall, scalar_metrics(metrics)
+    metrics: dict | None = None
+    with contextlib.suppress(OSError, SlamnavError):
+        wall = rd.run().get("wall_time_s")
+    with contextlib.suppress(OSError, SlamnavError):
+        metrics = rd.metrics()
+    return wall, scalar_metrics(metrics or {})
 
 
 def metric_columns(rows: Iterable[FlightRow]) -> list[str]:

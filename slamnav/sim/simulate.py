@@ -7,7 +7,6 @@ does not change the noise of the others. Same seed -> identical log.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 from pathlib import Path
@@ -17,8 +16,9 @@ import numpy as np
 from .. import __version__
 from ..errors import ConfigError
 from ..frames import dcm_to_quat
-from ..io.atomic import atomic_path, write_text_atomic
+from ..io.atomic import atomic_path
 from ..io.native import write_flightlog
+from ..io.run_files import write_json
 from ..io.trajectory_csv import write_trajectory_csv
 from ..progress import NULL_PROGRESS
 from ..types import FlightLog, FlightMeta, ImuSamples, Trajectory
@@ -148,7 +148,7 @@ def write_simulation(log_: FlightLog, out_dir) -> dict[str, Path]:
         paths["landmarks_truth"] = p
     if log_.imu_errors_truth is not None:
         p = out / "imu_errors_truth.json"
-        write_text_atomic(p, json.dumps(dict(log_.imu_errors_truth), indent=2) + "\n")
+        write_json(p, dict(log_.imu_errors_truth))
         paths["imu_errors_truth"] = p
     return paths
 

@@ -26,7 +26,7 @@ def test_summary_csv_columns_and_values(tmp_path):
     back = read_summary_csv(p)
     header = p.read_text().splitlines()[0].split(",")
     assert tuple(header[:len(BASE_COLUMNS)]) == BASE_COLUMNS
-    # headline metrics first (in the INTERFACES order), then the rest alphabetically
+    # headline metrics first (in the order of docs/evaluation.md "metrics.json keys"), then the rest alphabetically
     assert header[len(BASE_COLUMNS):] == ["pos_h_rmse_m", "nees_mean", "zz_extra"]
     assert [r["status"] for r in back] == ["ok", "failed", "not run"]
     assert back[1]["reason"] == "LogFormatError: bad, with comma"
