@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import geo
 from ..frames import skew
+from ..ins.lever_arm import antenna_offset_n, antenna_velocity_offset_n
 from ..types import G0_STD
 from .states import StateLayout
 
@@ -39,7 +40,7 @@ def gnss_position(lla, v_n, R_nb, lever_arm_b, fix_lla, sigma_n, dt_ext: float, 
     """Position observation. ``lla``/``v_n``/``R_nb``: the INS state at the IMU sample just
     before the fix; ``dt_ext`` (s, >= 0): the fix time minus that sample's time (the INS
     antenna position is extrapolated by the velocity). Returns ``(z (3,), H (3,n), R (3,3))``."""
-    la_n = np.asarray(R_nb) @ np.asarray(lever_arm_b, float)
+    la_n = antenna_offset_n(R_nb, lever_arm_b)
     ant = geo.ned_offset_to_lla(np.asarray(lla, float), la_n + np.asarray(v_n, float) * dt_ext)
     z = geo.lla_diff_to_ned(ant, np.asarray(fix_lla, float))
     H = np.zeros((3, n))
@@ -56,7 +57,7 @@ def gnss_velocity(v_n, R_nb, omega_nb_b, lever_arm_b, fix_vel_n, sigma_n, layout
     gyro-state columns. Returns ``(z (3,), H (3,n), R (3,3))``."""
     R_nb = np.asarray(R_nb, float)
     l_b = np.asarray(lever_arm_b, float)
-    lv_n = R_nb @ np.cross(np.asarray(omega_nb_b, float), l_b)
+    lv_n = antenna_velocity_offset_n(R_nb, omega_nb_b, l_b)
     z = np.asarray(v_n, float) + lv_n - np.asarray(fix_vel_n, float)
     H = np.zeros((3, layout.n))
     H[:, 3:6] = np.eye(3)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 
+from ..ins.lever_arm import antenna_velocity_offset_n
 from .keys import B, V, X
 
 
@@ -50,13 +51,8 @@ def gnss_position_factor(k: int, p_ant_n0: np.ndarray, cov_n0: np.ndarray, lever
     return gtsam.GPSFactorArm(X(k), np.asarray(p_ant_n0, float), np.asarray(lever_arm_b, float), model)
 
 
-def lever_arm_velocity_n0(R_n0b: np.ndarray, omega_nb_b: np.ndarray, lever_arm_b: np.ndarray) -> np.ndarray:
-    """Velocity of the antenna relative to the body origin, in n0: ``R_n0b (omega_nb_b x l_b)``."""
-    w = omega_nb_b
-    arm = lever_arm_b
-    c = np.array([w[1] * arm[2] - w[2] * arm[1], w[2] * arm[0] - w[0] * arm[2],
-                  w[0] * arm[1] - w[1] * arm[0]])
-    return np.asarray(R_n0b) @ c
+#: velocity of the antenna relative to the body origin, in n0: ``R_n0b (omega_nb_b x l_b)``
+lever_arm_velocity_n0 = antenna_velocity_offset_n
 
 
 def gnss_velocity_factor(k: int, v_ant_n0: np.ndarray, cov_n0: np.ndarray, v_arm_n0: np.ndarray,
