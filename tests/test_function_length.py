@@ -24,8 +24,6 @@ ALLOWED_LONG: dict[str, str] = {
     "slamnav.ekf._propagate:propagate":
         "one compiled (numba) kernel over the whole propagation; a split changes the compiled "
         "code the speed figures of docs/performance.md were measured on",
-    "slamnav.fleet.montecarlo:run_montecarlo":
-        "the Monte-Carlo driver with its closures over the settled rows; not split yet",
 }
 
 

@@ -32,14 +32,14 @@ from ..config import SlamnavConfig
 from ..errors import ConfigError, SlamnavError
 from ..io.run_files import read_json, write_json
 from ..progress import NULL_PROGRESS, Progress
-from .aggregate import McAccumulator, McConsistency
+from .aggregate import McConsistency
 from .batch import check_estimator
 from .cluster import dask_client
 from .execute import DEFAULT_RETRIES, Job, Outcome, run_jobs
-from .mctasks import FLIGHT_FILE, estimator_complete, run_seed
-from .runseries import MAX_RATE_HZ, SERIES_FILE, read_run_series
-from .summary import (RowCounts, STATUS_FAILED, STATUS_NOT_RUN, STATUS_OK, FlightRow, counts, read_finished,
-                      table_text, write_summary_csv)
+from .mcstate import McState
+from .mctasks import run_seed
+from .runseries import MAX_RATE_HZ
+from .summary import RowCounts, STATUS_OK, FlightRow, counts, table_text
 
 log_ = logging.getLogger(__name__)
 
@@ -121,22 +121,6 @@ def _check_params(out_dir: Path, params: dict) -> None:
                               key=k.split("_sha")[0])
 
 
-def _row(seed: int, name: str, run_dir: Path, payload: dict) -> FlightRow:
-    status = payload.get("status", STATUS_FAILED)
-    return FlightRow(flight=run_dir.name, estimator=name, status=status,
-                     reason=payload.get("reason", ""), wall_s=payload.get("wall_s"),
-                     skipped=bool(payload.get("skipped", False)),
-                     input=str(run_dir / FLIGHT_FILE), out_dir=str(run_dir / name),
-                     metrics=payload.get("metrics", {}) if status == STATUS_OK else {})
-
-
-def _disk_row(run_dir: Path, name: str, *, skipped: bool) -> FlightRow:
-    wall, metrics = read_finished(run_dir / name)
-    return FlightRow(flight=run_dir.name, estimator=name, status=STATUS_OK, wall_s=wall,
-                     skipped=skipped, input=str(run_dir / FLIGHT_FILE),
-                     out_dir=str(run_dir / name), metrics=metrics)
-
-
 def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Path,
                    config: SlamnavConfig, *, scheduler: str | None = None,
                    workers: int | None = None, seed0: int = 0, duration_s: float | None = None,
@@ -148,160 +132,36 @@ def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Pat
 
     ``settle_s``: epochs before it are left out of the fractions/means (default: the first
     10 % of the flight). ``scheduler``/``workers`` as in :func:`slamnav.fleet.run_batch`."""
-    from ..sim import load_scenario, scenario_path
     t_start = time.perf_counter()
-    if runs < 1:
-        raise ConfigError(f"--runs must be >= 1, got {runs}", key="runs")
-    if not estimators:
-        raise ConfigError("give at least one --estimator", key="estimator")
-    estimators = list(dict.fromkeys(estimators))
-    for e in estimators:
-        check_estimator(e)
-    sc_path = Path(scenario_path(scenario)).resolve()
-    sc = load_scenario(sc_path)
-    out_dir = Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    estimators = _checked_estimators(runs, estimators)
+    sc, sc_path, out_dir = _scenario_and_folder(scenario, out_dir)
     params = {"scenario": sc.name, "scenario_file": str(sc_path),
               "scenario_sha256": hashlib.sha256(sc.toml_text.encode()).hexdigest(),
               "duration_s": duration_s, "seed0": seed0, "runs": runs, "estimators": estimators,
               "probability": probability, "max_rate_hz": max_rate_hz}
     _check_params(out_dir, params)
-    seeds = list(range(seed0, seed0 + runs))
-    run_dirs = {s: out_dir / f"run_{s}" for s in seeds}
-    rows: dict[tuple[int, str], FlightRow] = {}
-    jobs: list[Job] = []
-    for s in seeds:
-        rd = run_dirs[s]
-        if all(estimator_complete(rd / e) for e in estimators):
-            for e in estimators:
-                rows[(s, e)] = _disk_row(rd, e, skipped=True)
-        else:
-            jobs.append(Job(rd.name, run_seed, (sc.toml_text, str(sc_path), s, duration_s,
-                                                tuple(estimators), str(rd), config,
-                                                max_rate_hz)))
-    seed_of = {run_dirs[s].name: s for s in seeds}
-    summary_path = out_dir / "summary.csv"
-
-    def ordered() -> list[FlightRow]:
-        return [rows.get((s, e)) or FlightRow(
-                    flight=run_dirs[s].name, estimator=e, status=STATUS_NOT_RUN,
-                    reason="pending", input=str(run_dirs[s] / FLIGHT_FILE),
-                    out_dir=str(run_dirs[s] / e))
-                for s in seeds for e in estimators]
-
-    client_phases: dict[str, float] = {}
-    task_profiles: list[dict] = []
-    # each finished (run, estimator) is folded into its estimator's sums as it settles, while
-    # the other tasks still run; only the small consistency.npz is read, never a CSV
-    accs = {e: McAccumulator(e) for e in estimators}
-    acc_errors: dict[str, str] = {}
-    folded: set[tuple[int, str]] = set()
-
-    def fold(s: int, e: str) -> None:
-        row = rows.get((s, e))
-        if row is None or row.status != STATUS_OK or (s, e) in folded or e in acc_errors:
-            return
-        folded.add((s, e))
-        t0 = time.perf_counter()
-        try:
-            accs[e].add(read_run_series(Path(row.out_dir) / SERIES_FILE))
-        except SlamnavError as err:
-            acc_errors[e] = str(err)
-        client_phases["aggregate"] = client_phases.get("aggregate", 0.0) + (
-            time.perf_counter() - t0)
-
-    def settle(oc: Outcome) -> None:
-        s = seed_of[oc.name]
-        rd = run_dirs[s]
-        if oc.result is not None and "profile" in oc.result:
-            task_profiles.append(oc.result["profile"])
-        if oc.result is not None:
-            for e in estimators:
-                rows[(s, e)] = _row(s, e, rd, oc.result["estimators"].get(
-                    e, {"status": STATUS_FAILED, "reason": "no result"}))
-        else:
-            status = STATUS_NOT_RUN if oc.not_run else STATUS_FAILED
-            reason = "interrupted (Ctrl-C) before it finished" if oc.not_run else oc.error
-            for e in estimators:
-                rows[(s, e)] = (_disk_row(rd, e, skipped=False) if estimator_complete(rd / e)
-                                else _row(s, e, rd, {"status": status, "reason": reason}))
-        for e in estimators:
-            fold(s, e)
-        write_summary_csv(ordered(), summary_path)
-
-    for s, e in list(rows):  # complete on disk before this call
-        fold(s, e)
-    write_summary_csv(ordered(), summary_path)
-    link, interrupted = None, False
-    n_pre = len({s for s, _ in rows})
-    closing = None
+    st = McState(list(range(seed0, seed0 + runs)), estimators, out_dir)
+    done = set(st.seeds_complete_on_disk())
+    jobs = [Job(st.run_dirs[s].name, run_seed,
+                (sc.toml_text, str(sc_path), s, duration_s, tuple(estimators),
+                 str(st.run_dirs[s]), config, max_rate_hz))
+            for s in st.seeds if s not in done]
+    st.fold_all()
+    st.write_summary()
+    outcomes, interrupted, link, closing = {}, False, None, None
     if jobs:
-        t0 = time.perf_counter()
-        client_phases["setup"] = t0 - t_start
-        closer = None
-        try:
-            with ExitStack() as stack:
-                client, link = stack.enter_context(dask_client(scheduler, workers))
-                t1 = time.perf_counter()
-                client_phases["cluster_start"] = t1 - t0
-                outcomes, interrupted = run_jobs(
-                    client, jobs, progress=progress, description=f"montecarlo {sc.name}",
-                    retries=retries, dashboard_link=link, already_done=n_pre, on_outcome=settle)
-                client_phases["tasks"] = time.perf_counter() - t1
-                closer = stack.pop_all()
-        except KeyboardInterrupt:
-            outcomes, interrupted = {}, True
-        if closer is not None:  # shut the cluster down while the client aggregates and plots
-            closing = threading.Thread(target=_close, args=(closer, client_phases),
-                                       name="slamnav-dask-close")
-            closing.start()
+        st.client_phases["setup"] = time.perf_counter() - t_start
+        outcomes, interrupted, link, closing = _run_tasks(
+            st, jobs, scheduler, workers, progress, f"montecarlo {sc.name}", retries, len(done))
     try:
-        for oc in outcomes.values() if jobs else ():
-            if oc.not_run:
-                settle(oc)
-        for job in jobs:  # interrupted before the task settled
-            if any((seed_of[job.name], e) not in rows for e in estimators):
-                settle(Outcome(job.name, not_run=True))
-        final = ordered()
-        write_summary_csv(final, summary_path)
-        results: dict[str, McConsistency] = {}
-        figures: dict[str, tuple[Path, ...]] = {}
-        csvs: dict[str, Path] = {}
-
-        def clock(phase: str, t0: float) -> float:
-            t1 = time.perf_counter()
-            client_phases[phase] = client_phases.get(phase, 0.0) + (t1 - t0)
-            return t1
-
-        t0 = time.perf_counter()
-        from .plots import plot_consistency, plot_errors
-        from .report import write_epoch_csv, write_report
-        t0 = clock("imports", t0)
-        for e in estimators:
-            acc = accs[e]
-            if acc.n == 0 and e not in acc_errors:
-                continue
-            try:
-                if e in acc_errors:
-                    raise SlamnavError(acc_errors[e])
-                st = settle_s if settle_s is not None else SETTLE_FRACTION * acc.t_max
-                mc = acc.result(probability=probability, settle_s=st)
-            except SlamnavError as err:
-                log_.warning("%s: cannot aggregate: %s", e, err)
-                continue
-            finally:
-                t0 = clock("aggregate", t0)
-            results[e] = mc
-            figures[e] = (plot_consistency(mc, out_dir / f"consistency_{e}.png",
-                                           f"{e} on {sc.name}: consistency over {mc.n_runs} runs"),
-                          plot_errors(mc, out_dir / f"errors_{e}.png",
-                                      f"{e} on {sc.name}: errors over {mc.n_runs} runs"))
-            t0 = clock("plots", t0)
-            csvs[e] = write_epoch_csv(mc, out_dir / f"epochs_{e}.csv")
-            t0 = clock("report", t0)
+        _settle_the_rest(st, jobs, outcomes)
+        final = st.write_summary()
+        results, figures, csvs = _aggregate_and_plot(st, sc.name, out_dir, settle_s, probability)
         wall = time.perf_counter() - t_start
+        t0 = time.perf_counter()
+        from .report import write_report
         report_path = write_report(
-            out_dir / REPORT_FILE, scenario=sc.name, runs=runs, seeds=(seeds[0], seeds[-1]),
+            out_dir / REPORT_FILE, scenario=sc.name, runs=runs, seeds=(st.seeds[0], st.seeds[-1]),
             duration_s=duration_s, estimators=estimators, results=results, figures=figures,
             epoch_csvs=csvs, rows=final, wall_s=wall, interrupted=interrupted,
             probability=probability,
@@ -309,13 +169,13 @@ def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Pat
         write_json(out_dir / PARAMS_FILE, {"params": params, "wall_s": wall,
                                            "interrupted": interrupted,
                                            "results": {k: v.summary() for k, v in results.items()}})
-        clock("report", t0)
+        st.clock("report", t0)
         report = MonteCarloReport(
-            scenario=sc.name, out_dir=out_dir, estimators=tuple(estimators), seeds=tuple(seeds),
-            rows=tuple(final), consistency=results, figures=figures, epoch_csvs=csvs,
-            summary_path=summary_path, report_path=report_path, interrupted=interrupted,
-            dashboard_link=link, wall_s=wall,
-            profile={"client": client_phases, "tasks": task_profiles})
+            scenario=sc.name, out_dir=out_dir, estimators=tuple(estimators),
+            seeds=tuple(st.seeds), rows=tuple(final), consistency=results, figures=figures,
+            epoch_csvs=csvs, summary_path=st.summary_path, report_path=report_path,
+            interrupted=interrupted, dashboard_link=link, wall_s=wall,
+            profile={"client": st.client_phases, "tasks": st.task_profiles})
         log_.info("montecarlo %s: %d ok, %d failed, %d not run (%.1f s)", sc.name, report.n_ok,
                   report.n_failed, report.n_not_run, wall)
         return report
@@ -323,7 +183,95 @@ def run_montecarlo(scenario: str, runs: int, estimators: list[str], out_dir: Pat
         if closing is not None:
             t0 = time.perf_counter()
             closing.join()
-            client_phases["close_wait"] = time.perf_counter() - t0
+            st.client_phases["close_wait"] = time.perf_counter() - t0
+
+
+def _checked_estimators(runs: int, estimators: list[str]) -> list[str]:
+    if runs < 1:
+        raise ConfigError(f"--runs must be >= 1, got {runs}", key="runs")
+    if not estimators:
+        raise ConfigError("give at least one --estimator", key="estimator")
+    estimators = list(dict.fromkeys(estimators))
+    for e in estimators:
+        check_estimator(e)
+    return estimators
+
+
+def _scenario_and_folder(scenario: str, out_dir: Path):
+    from ..sim import load_scenario, scenario_path
+    sc_path = Path(scenario_path(scenario)).resolve()
+    sc = load_scenario(sc_path)
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return sc, sc_path, out_dir
+
+
+def _run_tasks(st: McState, jobs: list[Job], scheduler, workers, progress: Progress,
+               description: str, retries: int, n_pre: int):
+    """Run the jobs on the cluster, settling each as it finishes. Returns (outcomes,
+    interrupted, dashboard link, the thread closing the cluster meanwhile or None)."""
+    t0 = time.perf_counter()
+    closer, link, closing = None, None, None
+    try:
+        with ExitStack() as stack:
+            client, link = stack.enter_context(dask_client(scheduler, workers))
+            t1 = time.perf_counter()
+            st.client_phases["cluster_start"] = t1 - t0
+            outcomes, interrupted = run_jobs(
+                client, jobs, progress=progress, description=description, retries=retries,
+                dashboard_link=link, already_done=n_pre, on_outcome=st.settle)
+            st.client_phases["tasks"] = time.perf_counter() - t1
+            closer = stack.pop_all()
+    except KeyboardInterrupt:
+        outcomes, interrupted = {}, True
+    if closer is not None:  # shut the cluster down while the client aggregates and plots
+        closing = threading.Thread(target=_close, args=(closer, st.client_phases),
+                                   name="slamnav-dask-close")
+        closing.start()
+    return outcomes, interrupted, link, closing
+
+
+def _settle_the_rest(st: McState, jobs: list[Job], outcomes: dict) -> None:
+    for oc in outcomes.values():
+        if oc.not_run:
+            st.settle(oc)
+    for job in jobs:  # interrupted before the task settled
+        if any((st.seed_of[job.name], e) not in st.rows for e in st.estimators):
+            st.settle(Outcome(job.name, not_run=True))
+
+
+def _aggregate_and_plot(st: McState, scenario: str, out_dir: Path, settle_s, probability):
+    """Per estimator: the consistency over the runs, its two figures and its epoch CSV."""
+    results: dict[str, McConsistency] = {}
+    figures: dict[str, tuple[Path, ...]] = {}
+    csvs: dict[str, Path] = {}
+    t0 = time.perf_counter()
+    from .plots import plot_consistency, plot_errors
+    from .report import write_epoch_csv
+    t0 = st.clock("imports", t0)
+    for e in st.estimators:
+        acc = st.accs[e]
+        if acc.n == 0 and e not in st.acc_errors:
+            continue
+        try:
+            if e in st.acc_errors:
+                raise SlamnavError(st.acc_errors[e])
+            mc = acc.result(probability=probability, settle_s=settle_s if settle_s is not None
+                            else SETTLE_FRACTION * acc.t_max)
+        except SlamnavError as err:
+            log_.warning("%s: cannot aggregate: %s", e, err)
+            continue
+        finally:
+            t0 = st.clock("aggregate", t0)
+        results[e] = mc
+        figures[e] = (plot_consistency(mc, out_dir / f"consistency_{e}.png",
+                                       f"{e} on {scenario}: consistency over {mc.n_runs} runs"),
+                      plot_errors(mc, out_dir / f"errors_{e}.png",
+                                  f"{e} on {scenario}: errors over {mc.n_runs} runs"))
+        t0 = st.clock("plots", t0)
+        csvs[e] = write_epoch_csv(mc, out_dir / f"epochs_{e}.csv")
+        t0 = st.clock("report", t0)
+    return results, figures, csvs
 
 
 def _close(closer: ExitStack, phases: dict[str, float]) -> None:
