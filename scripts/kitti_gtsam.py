@@ -3,7 +3,8 @@ against gtsam's own ``IMUKittiExampleGPS`` (the copy shipped in the wheel, run w
 
 The files are read through ``slamnav/io/readers/kitti.py`` and the example's protocol (which fixes
 are given, which are held out, the IMU noise) is ``slamnav/eval/kitti_example.py``; see its
-docstring for ``--selection``. Score: 3D RMS of the estimate against the held-out fixes.
+docstring for ``--selection``. Score: 3D RMS of the estimate against the held-out fixes (batch
+0.766 m, the example 0.809 m: docs/graph.md).
 
     .venv/bin/python scripts/kitti_gtsam.py [--estimator batch|isam2|fixed-lag] [--skip 10]
         [--selection example|offset1] [--no-reference] [--graph KEY=VALUE ...]

@@ -74,12 +74,12 @@ EXAMPLE_IMU_PERIOD_S = 0.0100395199348279
 def load_case(imu_path: str | Path, gps_path: str | Path, skip: int = 10,
               selection: str = "example") -> KittiCase:
     """The example's case: the log starts at GPS row 1 (row 0 is garbage), with the IMU samples
-    from the one whose interval ends there; the used fixes as :func:`used_rows`."""
+    from the one stamped there (the reader's stamps); the used fixes as :func:`used_rows`."""
     imu, gps = read_kitti_imu(imu_path), read_kitti_gnss(gps_path)
-    t_imu_file = imu.t0_s + imu.t  # interval starts (the reader's convention)
+    t_imu_file = imu.t0_s + imu.t
     t_gps_file = gps.t0_s + gps.t
     t_ref = float(t_gps_file[1])
-    k0 = max(int(np.searchsorted(t_imu_file, t_ref - 1e-9)) - 1, 0)
+    k0 = int(np.searchsorted(t_imu_file, t_ref - 1e-9))
     R = R_body_from_axes(imu.axes)
     samples = ImuSamples(t_imu_file[k0:] - t_ref, imu.gyro[k0:] @ R.T, imu.accel[k0:] @ R.T)
     t_gps = t_gps_file - t_ref

@@ -68,8 +68,8 @@ def test_batch_and_isam2_beat_gtsams_example(case, reference_rms):
     s = ri.extra_trajectories["smoothed"]
     rms_i, _ = kg.held_out_rms(s.t, s.lla, case.t_held, case.lla_held)
     assert n == case.rows_held.size
-    # measured 2026-12-13: example 0.809 m, batch 0.763 m, isam2 smoothed 0.762-0.763 m (the
-    # same through the reader since its samples are stamped at their interval's start)
+    # measured 2026-12-17 through the reader: example 0.809 m, batch 0.766 m, isam2 smoothed
+    # 0.766 m (0.763 m when the script stamped each row at its interval's start)
     assert 0.6 < reference_rms < 1.0
     assert rms_b <= reference_rms
     assert rms_i <= reference_rms

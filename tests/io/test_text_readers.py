@@ -135,12 +135,12 @@ def test_kitti_real_files(kitti_files):
     np.testing.assert_allclose(lla_to_enu(g.lla[0], o), first[1:], atol=1e-6)
     # north 11.868 m south of the origin: latitude below it by 11.868 / R_M
     assert (g.lla[0, 0] - o[0]) * 6.3735e6 == pytest.approx(first[2], rel=2e-3)
-    # the first GPS stamp equals the first IMU row's stamp in these files; a row's sample is
-    # stamped at the start of its interval, which ends at the row's time (the dt column)
+    # the first GPS stamp equals the first IMU stamp in these files; each row at its own stamp
+    # (the dt column is the backward difference, docstring)
     rows = np.loadtxt(imu_p, skiprows=1, max_rows=200)
     np.testing.assert_allclose(rows[1:, 0] - rows[1:, 1], rows[:-1, 0], atol=1e-9)
-    assert g.t0_s + g.t[0] == pytest.approx(s.t0_s + s.t[1], abs=1e-9)
-    np.testing.assert_allclose(s.t0_s + s.t[1:200], rows[1:, 0] - rows[1:, 1], atol=1e-9)
+    assert g.t0_s + g.t[0] == pytest.approx(s.t0_s + s.t[0], abs=1e-9)
+    np.testing.assert_allclose(s.t0_s + s.t[:200], rows[:, 0], rtol=0, atol=1e-9)
 
 
 def test_kitti_origin_and_sigma_options(tmp_path):

@@ -3,13 +3,13 @@
 - IMU ``KittiEquivBiasedImu.txt``: a header line ``Time dt accelX accelY accelZ omegaX omegaY
   omegaZ`` then space-separated rows: time (s), dt (s), specific force (m/s^2), angular rate
   (rad/s), in FLU axes (x forward, y left, z up). A row's ``dt`` is the time since the row above
-  (``t_k - t_{k-1}`` to 1e-11 s in the wheel's file; the first row's is garbage): the row's
-  sample is the input over the interval that ENDS at its stamp, ``(t_k - dt_k, t_k]``, and
-  gtsam's ``IMUKittiExampleGPS`` integrates it so. slamnav's IMU samples hold over the interval
-  that STARTS at their time (``[t_i, t_{i+1})``, docs/graph.md), so the reader stamps each row
-  at its interval's start ``t_{k-1}``; the first row, whose interval the file does not give,
-  one median period before its stamp. (Stamped at the row's own time, every sample would act
-  one period, ~10 ms, late.)
+  (``t_k - t_{k-1}`` to 1e-11 s in the wheel's file; the first row's is garbage): gtsam's
+  ``IMUKittiExampleGPS`` integrates the row over the interval that ENDS at its stamp. The reader
+  keeps each row at its own stamp (a point sample, the EKF's trapezoid convention). Measured on
+  the graph's KITTI check (docs/graph.md): stamped at its interval's start (the graph's
+  zero-order hold over ``[t_i, t_{i+1})``) the batch scores 0.7631 m instead of 0.7657 m, but the
+  EKF on the whole log 14.2 m instead of 1.86 m (interval midpoints: 2.31 m), so the row stamp
+  stays until that sensitivity of the EKF is understood.
 - GPS ``KittiGps_converted.txt``: a header ``Time,X,Y,Z`` then comma-separated rows: X, Y, Z are
   local metres taken as east, north, up about ``origin_lla`` (manifest ``[gnss] origin_lla``,
   degrees/metres; default :data:`DEFAULT_ORIGIN_LLA_DEG`, Karlsruhe where KITTI was recorded: the
@@ -61,16 +61,9 @@ def _kitti_imu(path: Path, lines: list[str], opts: ReadOptions) -> ImuStream:
     data = data[keep]
     accel, gyro = data[:, 2:5], data[:, 5:8]
     check_imu_units(gyro, accel, str(path), nums[keep])
-    t0, rel = split_float_epoch(interval_starts(data[:, 0]))
+    t0, rel = split_float_epoch(data[:, 0])
     return ImuStream(t0_s=t0, t=rel, gyro=gyro, accel=accel, clock=CLOCK_KITTI,
                      source=str(path), axes="flu")
-
-
-def interval_starts(t_end: np.ndarray) -> np.ndarray:
-    """Start times of the intervals ending at the stamps ``t_end`` (increasing): the previous
-    stamp; for the first, one median period before it."""
-    period = float(np.median(np.diff(t_end)))
-    return np.r_[t_end[0] - period, t_end[:-1]]
 
 
 def read_kitti_gnss(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssStream:
