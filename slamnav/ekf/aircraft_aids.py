@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..aircraft_config import AircraftConfig
+from ..config.aircraft import AircraftConfig
 from ..chi2 import chi2_ppf
 from ..ins._kernels import quat_to_dcm_s
 from .aircraft_models import (airspeed_zhr, baro_zhr, heading_zhr, sideslip_zhr,

@@ -4,7 +4,7 @@ in ``[aircraft]`` is on (``slamnav run --ignore-sensor`` removes it from the log
 
 from __future__ import annotations
 
-from ..aircraft_config import AircraftConfig, fused_sensors
+from ..config.aircraft import AircraftConfig, fused_sensors
 from ..geomag import flight_year, wmm_declination_rad
 from ..types import FlightLog
 from .aircraft_aids import AirspeedAid, BaroAid, MagAid

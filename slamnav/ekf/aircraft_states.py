@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from ..aircraft_config import AircraftConfig
+from ..config.aircraft import AircraftConfig
 from .states import StateLayout
 
 #: block -> (first parameter index, size)

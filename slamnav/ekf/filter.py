@@ -27,7 +27,7 @@ from ..ins.alignment import Alignment
 from ..progress import Progress
 from ..types import GnssFixes
 from .aids import Aid
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .fix_update import Fix
 from .gating import GateBook
 from .states import StateLayout

@@ -14,7 +14,7 @@ import numpy as np
 from ..chi2 import chi2_ppf
 from ..frames import quat_mul, quat_to_dcm, rotvec_to_quat
 from . import _update
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .gating import GateBook
 from .states import StateLayout
 

@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..types import G0_STD, ImuNoiseSpec
 from ..units import DPH_TO_RPS, MG_TO_MPS2
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .consider import (ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states,
                        gyro_gdep_sigma, scale_sigmas)
 
@@ -133,10 +133,10 @@ def parse_blocks(states: str) -> tuple[str, ...]:
     return names
 
 
-def _inrun(value: float, unit: float, sigma: float) -> float:
-    """The in-run bias instability driving a bias state (SI): ``value`` in ``unit`` when
-    ``value >= 0`` (the ``ekf.*_bias_instability_*`` override), else the spec's ``sigma``."""
-    return value * unit if value >= 0 else sigma
+def _inrun(value: float | None, unit: float, sigma: float) -> float:
+    """The in-run bias instability driving a bias state (SI): ``value`` in ``unit`` when set
+    (the ``ekf.*_bias_instability_*`` override), else the spec's ``sigma``."""
+    return sigma if value is None else value * unit
 
 
 def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec,

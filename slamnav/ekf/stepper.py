@@ -28,7 +28,7 @@ from ..frames import dcm_to_quat
 from ..ins.alignment import Alignment
 from . import _propagate
 from .aids import Aid
-from .config import EkfConfig
+from ..config.ekf import EkfConfig
 from .fix_update import EpsGuard, Fix, FixContext, course_usable, fuse_fix, heading_reset, inflate
 from .gating import GateBook
 from .states import StateLayout

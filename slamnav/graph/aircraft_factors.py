@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 
-from ..aircraft_config import AircraftConfig, fused_sensors
+from ..config.aircraft import AircraftConfig, fused_sensors
 from ..geomag import flight_year, wmm_declination_rad
 from .aircraft_errors import air_error, heading_error
 from .keys import V, X

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from slamnav import geo
-from slamnav.aircraft_config import AircraftConfig
+from slamnav.config.aircraft import AircraftConfig
 from slamnav.config import SlamnavConfig
 from slamnav.ekf.aircraft_models import (airspeed_zhr, baro_zhr, heading_zhr, sideslip_zhr,
                                          tilt_compensated_heading)
 from slamnav.ekf.aircraft_states import with_aircraft_blocks
-from slamnav.ekf.config import EkfConfig
+from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.estimator import make_estimator
 from slamnav.ekf.states import build_layout
 from slamnav.frames import euler_to_dcm, quat_to_dcm, quat_to_euler, rotvec_to_quat

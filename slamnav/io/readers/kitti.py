@@ -1,8 +1,15 @@
 """The KITTI IMU and GPS text files shipped in the gtsam wheel (``gtsam/Data``).
 
 - IMU ``KittiEquivBiasedImu.txt``: a header line ``Time dt accelX accelY accelZ omegaX omegaY
-  omegaZ`` then space-separated rows: time (s), dt (s, ignored: the first row's is garbage),
-  specific force (m/s^2), angular rate (rad/s), in FLU axes (x forward, y left, z up).
+  omegaZ`` then space-separated rows: time (s), dt (s), specific force (m/s^2), angular rate
+  (rad/s), in FLU axes (x forward, y left, z up). A row's ``dt`` is the time since the row above
+  (``t_k - t_{k-1}`` to 1e-11 s in the wheel's file; the first row's is garbage): gtsam's
+  ``IMUKittiExampleGPS`` integrates the row over the interval that ENDS at its stamp. The reader
+  keeps each row at its own stamp (a point sample, the EKF's trapezoid convention). Measured on
+  the graph's KITTI check (docs/graph.md): stamped at its interval's start (the graph's
+  zero-order hold over ``[t_i, t_{i+1})``) the batch scores 0.7631 m instead of 0.7657 m, but the
+  EKF on the whole log 14.2 m instead of 1.86 m (interval midpoints: 2.31 m), so the row stamp
+  stays until that sensitivity of the EKF is understood.
 - GPS ``KittiGps_converted.txt``: a header ``Time,X,Y,Z`` then comma-separated rows: X, Y, Z are
   local metres taken as east, north, up about ``origin_lla`` (manifest ``[gnss] origin_lla``,
   degrees/metres; default :data:`DEFAULT_ORIGIN_LLA_DEG`, Karlsruhe where KITTI was recorded: the
