@@ -16,13 +16,12 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from slamnav.config import SlamnavConfig  # noqa: E402
-from slamnav.eval.denial import denial_errors, denial_maxima  # noqa: E402
-from slamnav.estimator import get_estimator  # noqa: E402
-from slamnav.sensor_selection import without_sensors  # noqa: E402
-from slamnav.sim import load_scenario, scenario_path, simulate  # noqa: E402
+from slamnav.config import SlamnavConfig
+from slamnav.eval.denial import denial_errors, denial_maxima
+from slamnav.estimator import get_estimator
+from slamnav.sensor_selection import without_sensors
+from slamnav.sim import load_scenario, scenario_path, simulate
 
 DENIAL = (200.0, 380.05)
 IMU_ONLY = ("baro", "mag", "airspeed")

@@ -16,11 +16,9 @@ MAX_LINES = 100
 #: "module:qualified.name" -> why it is still long
 ALLOWED_LONG: dict[str, str] = {
     "slamnav.graph.incremental:IncrementalEstimator.run":
-        "the online loop; the smoother engineer restructures graph/incremental.py",
+        "the online loop over keyframes (13 parallel arrays); to be split into named steps",
     "slamnav.graph.problem:build_problem":
-        "the graph's assembly; the smoother engineer restructures graph/problem.py",
-    "slamnav.ekf.filter:run_forward":
-        "the filter loop; the live engineer restructures it for the live source",
+        "the graph's assembly; to be split into named steps",
     "slamnav.ekf._propagate:propagate":
         "one compiled (numba) kernel over the whole propagation; a split changes the compiled "
         "code the speed figures of docs/performance.md were measured on",
