@@ -52,3 +52,14 @@ def test_closed_forms():
 def test_bad_arguments_are_refused(p, dof):
     with pytest.raises(ValueError):
         chi2_ppf(p, dof)
+
+
+def test_the_run_path_does_not_import_scipy_stats():
+    """scipy.stats costs 1-3 s to import (issue 13): the estimators' gates use slamnav.chi2."""
+    import subprocess
+    import sys
+    code = ("import sys, slamnav.cli, slamnav.pipeline, slamnav.ekf.estimator, "
+            "slamnav.graph.estimator, slamnav.graph.incremental, slamnav.live.runner; "
+            "print('scipy.stats' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

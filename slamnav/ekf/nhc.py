@@ -16,8 +16,8 @@ exactly) is not modelled: its rotation-induced velocity and skidding are in the 
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import chi2
 
+from ..chi2 import chi2_ppf
 from ..frames import skew
 from ..ins._kernels import quat_to_dcm_s
 from ..config.ekf import EkfConfig
@@ -48,7 +48,7 @@ class NhcUpdater:
         self.k = nhc_schedule(t, k0, standstills, cfg.nhc_interval_s)
         self.R_vb = vehicle.R_vb
         self.cfg, self.layout = cfg, layout
-        self.thr = float(chi2.ppf(cfg.gate_probability, 2)) if cfg.gate_probability > 0 else -1.0
+        self.thr = float(chi2_ppf(cfg.gate_probability, 2)) if cfg.gate_probability > 0 else -1.0
         self._R = np.empty((3, 3))
 
     def update(self, b: int, nav, par, P, dx_ep, counters) -> None:

@@ -9,10 +9,9 @@ averaged (levelling, static gyro bias) is left out, so no sample is used twice.
 
 from __future__ import annotations
 
-
 import numpy as np
-from scipy.stats import chi2
 
+from ..chi2 import chi2_ppf
 from ..ins._kernels import correct_increment, quat_to_dcm_s
 from ..ins.standstill import Standstill
 from ..units import DPH_TO_RPS
@@ -68,7 +67,7 @@ class StandstillUpdater:
         self._from = dict(zip(self.k.tolist(), kf.tolist()))
         self.dth, self.dvel, self.dt = dth, dvel, dt
         self.cfg, self.layout = cfg, layout
-        self.thr = float(chi2.ppf(cfg.gate_probability, 3)) if cfg.gate_probability > 0 else -1.0
+        self.thr = float(chi2_ppf(cfg.gate_probability, 3)) if cfg.gate_probability > 0 else -1.0
         self._c = np.zeros(6)
         self._R = np.empty((3, 3))
 

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import gtsam
 import numpy as np
-from scipy.stats import chi2
+
+from ..chi2 import chi2_ppf
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -59,7 +60,7 @@ def predicted_cov(pose: gtsam.Pose3, pim, lever_arm_b: np.ndarray, cov_x: np.nda
 def gate_d2(prob: float) -> float:
     """The squared-distance threshold of a 3-D position at chi-square probability ``prob``
     (0: no gate)."""
-    return float(chi2.ppf(prob, 3)) if prob > 0.0 else np.inf
+    return float(chi2_ppf(prob, 3)) if prob > 0.0 else np.inf
 
 
 @dataclass(frozen=True)
