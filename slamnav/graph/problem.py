@@ -378,6 +378,9 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                     Rs, ps, vs, pims = build(R0)
                     yaw_known = True
                     break
+    if aircraft is not None:
+        from .air_initial import air_initial_values
+        air_initial_values(log, aircraft, frame, kf_t, fix, Rs, ps, vs)
     events = []
     if not yaw_known:
         events.append((t0, "no GNSS track above 3 m/s: initial yaw unknown (loose prior)"))
