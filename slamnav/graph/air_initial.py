@@ -8,7 +8,8 @@ sensors, each keyframe without a fix is instead placed as an air-data navigator 
 - **heading**: the dead-reckoned attitude rotated about the local down axis so that the
   magnetometer's tilt-compensated heading points at the WMM declination (:func:`heading_error`);
 - **height**: the barometer minus its offset, learnt at the fixes before (``h = h_baro - b``);
-  vertical velocity: the central difference of those heights;
+  vertical velocity: their change since the keyframe before (causal, as the dead
+  reckoning is, so the online solvers may use these values too);
 - **horizontal velocity**: the air-relative velocity (airspeed ``tas``, zero sideslip:
   perpendicular to the body's y axis) plus the wind, learnt at the fixes before as
   ``w = v - a`` (GNSS velocity minus air velocity);
@@ -144,10 +145,9 @@ def _step(k, frame, kf_t, sen, R_nb, ps, vs, wind, offset) -> int:
     v_ned = R_n0n.T @ vs[k]
     h_of = lambda t: None if offset is None or sen.height(t) is None else float(sen.height(t)) - offset
     h_k = h_of(float(kf_t[k]))
-    if h_k is not None:
-        h_a, h_c = h_of(float(kf_t[k]) - dt), h_of(float(kf_t[k]) + dt)
-        if h_a is not None and h_c is not None:
-            v_ned[2] = -(h_c - h_a) / (2.0 * dt)
+    h_a = h_of(float(kf_t[k - 1])) if h_k is not None else None
+    if h_a is not None:  # causal: the height change since the keyframe before
+        v_ned[2] = -(h_k - h_a) / dt
     tas = sen.tas(float(kf_t[k]))
     a = air_velocity_ne(R_nb, float(tas), float(v_ned[2])) if tas is not None and wind is not None else None
     if a is not None:

@@ -6,7 +6,10 @@ start-up priors at k = 0, the ``CombinedImuFactor`` from k-1 to k (with
 ``b`` then being the interval's effective bias), and the GNSS position (``GPSFactorArm``) and
 velocity (``PriorFactorVector``) factors of the fix at k. Initial values
 come from a causal dead-reckoning pass (preintegrated IMU from the previous state with zero bias,
-position/velocity reset to the GNSS fix where there is one), so online solvers may use them too.
+position/velocity reset to the GNSS fix where there is one), so online solvers may use them too;
+with the aircraft sensors, the keyframes without a fix are placed from the air data instead
+(compass heading, baro height, airspeed + the wind learnt at the fixes: :mod:`.air_initial`,
+causal too).
 """
 
 from __future__ import annotations

@@ -60,8 +60,9 @@ def test_initial_values_in_the_denial_follow_the_air_data():
     h_dr, v_dr = _initial_errors(without_sensors(log, ("baro", "mag", "airspeed")), air)
     h_air, v_air = _initial_errors(log, air)
     assert h_dr > 1000.0 and v_dr > 10.0, (h_dr, v_dr)  # the zero-bias dead reckoning
-    # 120 s at 24 m/s: within 1 m/s of the truth on average, height within the baro's noise
-    assert h_air < 0.1 * h_dr and h_air < 150.0, (h_air, h_dr)
+    # 120 s at 24 m/s: within about 1.5 m/s of the ground velocity on average (the gusts, the
+    # wind learnt at the dead-reckoned attitude), the height within a few baro noise sigmas
+    assert h_air < 0.1 * h_dr and h_air < 200.0, (h_air, h_dr)
     assert v_air < 3.0, v_air
 
 
