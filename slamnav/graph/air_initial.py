@@ -110,18 +110,20 @@ def air_initial_values(log, cfg: AircraftConfig, frame, kf_t, fix, Rs, ps, vs) -
     if sen.baro is None and sen.mag is None and sen.air is None:
         return 0
     wind = offset = None
-    h_prev = None
     n = 0
     for k in range(kf_t.size):
-        t = float(kf_t[k])
-        R_n0n = frame.R_n0n(frame.to_lla(ps[k]))
+        t, gap = float(kf_t[k]), fix[k] < 0 and k > 0
+        # local level at the fix, or (in a gap) at the keyframe before: the dead-reckoned
+        # position of this one may be kilometres off
+        R_n0n = frame.R_n0n(frame.to_lla(ps[k - 1] if gap else ps[k]))
         m_b = sen.field(t)
-        R_n0b = Rs[k] if m_b is None else _yaw_from_mag(Rs[k], R_n0n, np.asarray(m_b, float), sen.decl)
-        if fix[k] < 0 and k > 0:
+        R_n0b = (Rs[k] if m_b is None
+                 else _yaw_from_mag(Rs[k], R_n0n, np.asarray(m_b, float), sen.decl))
+        if gap:
             Rs[k] = R_n0b
         R_nb = R_n0n.T @ R_n0b
         h_b, tas = sen.height(t), sen.tas(t)
-        if fix[k] >= 0 or k == 0:
+        if not gap:
             w_ema = 1.0 - math.exp(-(t - float(kf_t[k - 1])) / _LEARN_S) if k > 0 else 1.0
             v_ned = R_n0n.T @ vs[k]
             if h_b is not None:
@@ -129,8 +131,8 @@ def air_initial_values(log, cfg: AircraftConfig, frame, kf_t, fix, Rs, ps, vs) -
                 offset = b if offset is None else offset + w_ema * (b - offset)
             a = air_velocity_ne(R_nb, float(tas), float(v_ned[2])) if tas is not None else None
             if a is not None:
-                wind = v_ned[:2] - a if wind is None else wind + w_ema * (v_ned[:2] - a - wind)
-            h_prev = None
+                w_k = v_ned[:2] - a
+                wind = w_k if wind is None else wind + w_ema * (w_k - wind)
             continue
         n += _step(k, frame, kf_t, sen, R_nb, ps, vs, wind, offset)
     log_.debug("air-data initial values at %d keyframes", n)
@@ -143,13 +145,18 @@ def _step(k, frame, kf_t, sen, R_nb, ps, vs, wind, offset) -> int:
     dt = float(kf_t[k] - kf_t[k - 1])
     R_n0n = frame.R_n0n(frame.to_lla(ps[k - 1]))
     v_ned = R_n0n.T @ vs[k]
-    h_of = lambda t: None if offset is None or sen.height(t) is None else float(sen.height(t)) - offset
+
+    def h_of(t):  # the baro height minus its offset
+        h = sen.height(t) if offset is not None else None
+        return None if h is None else float(h) - offset
+
     h_k = h_of(float(kf_t[k]))
     h_a = h_of(float(kf_t[k - 1])) if h_k is not None else None
     if h_a is not None:  # causal: the height change since the keyframe before
         v_ned[2] = -(h_k - h_a) / dt
     tas = sen.tas(float(kf_t[k]))
-    a = air_velocity_ne(R_nb, float(tas), float(v_ned[2])) if tas is not None and wind is not None else None
+    a = (air_velocity_ne(R_nb, float(tas), float(v_ned[2]))
+         if tas is not None and wind is not None else None)
     if a is not None:
         v_ned[:2] = a + wind
     if h_k is None and a is None:
