@@ -15,6 +15,9 @@ sensors, each keyframe without a fix is instead placed as an air-data navigator 
   ``w = v - a`` (GNSS velocity minus air velocity);
 - **horizontal position**: the trapezoidal integral of those velocities from the last fix.
 
+Only keyframes more than ``_MIN_GAP_S`` after the last fix are replaced: those between the fixes
+of a GNSS stream keep the dead reckoning.
+
 The offset and the wind are running means over the fixes (time constant ``_LEARN_S``); a
 sensor that is absent or off leaves its part of the dead reckoning as it was.
 """
@@ -34,6 +37,10 @@ from .aircraft_errors import heading_error
 log_ = logging.getLogger(__name__)
 
 _LEARN_S = 30.0  # s: time constant of the running wind / baro-offset means at the fixes
+#: s: keyframes at most this long after a fix keep the dead reckoning (the keyframes between
+#: the fixes of a GNSS stream: over a second the zero-bias dead reckoning is within
+#: centimetres, the air data's wind alone is about 1 m/s uncertain)
+_MIN_GAP_S = 1.0
 
 
 def _nearest(t_s, values, ok, t: float, tol_s: float):
@@ -104,15 +111,18 @@ class _Sensors:
 
 def air_initial_values(log, cfg: AircraftConfig, frame, kf_t, fix, Rs, ps, vs) -> int:
     """Replace, in place, the initial ``Rs``, ``ps``, ``vs`` (n0) of the keyframes without a
-    fix (``fix[k] < 0``) after the first one by the air-data navigation above; returns how many
-    keyframes were replaced."""
+    fix (``fix[k] < 0``) more than ``_MIN_GAP_S`` after the last fix by the air-data navigation
+    above; returns how many keyframes were replaced."""
     sen = _Sensors(log, cfg, frame)
     if sen.baro is None and sen.mag is None and sen.air is None:
         return 0
-    wind = offset = None
+    wind = offset = t_fix = None
     n = 0
     for k in range(kf_t.size):
-        t, gap = float(kf_t[k]), fix[k] < 0 and k > 0
+        t = float(kf_t[k])
+        if fix[k] < 0 and k > 0 and t - t_fix <= _MIN_GAP_S:
+            continue  # between two fixes of a GNSS stream: the dead reckoning is better
+        gap = fix[k] < 0 and k > 0
         # local level at the fix, or (in a gap) at the keyframe before: the dead-reckoned
         # position of this one may be kilometres off
         R_n0n = frame.R_n0n(frame.to_lla(ps[k - 1] if gap else ps[k]))
@@ -122,21 +132,27 @@ def air_initial_values(log, cfg: AircraftConfig, frame, kf_t, fix, Rs, ps, vs) -
         if gap:
             Rs[k] = R_n0b
         R_nb = R_n0n.T @ R_n0b
-        h_b, tas = sen.height(t), sen.tas(t)
         if not gap:
-            w_ema = 1.0 - math.exp(-(t - float(kf_t[k - 1])) / _LEARN_S) if k > 0 else 1.0
-            v_ned = R_n0n.T @ vs[k]
-            if h_b is not None:
-                b = float(h_b) - float(frame.to_lla(ps[k])[2])
-                offset = b if offset is None else offset + w_ema * (b - offset)
-            a = air_velocity_ne(R_nb, float(tas), float(v_ned[2])) if tas is not None else None
-            if a is not None:
-                w_k = v_ned[:2] - a
-                wind = w_k if wind is None else wind + w_ema * (w_k - wind)
+            w_ema = 1.0 - math.exp(-(t - t_fix) / _LEARN_S) if t_fix is not None else 1.0
+            wind, offset = _learn(frame, ps[k], R_n0n.T @ vs[k], R_nb, sen.height(t), sen.tas(t),
+                                  wind, offset, w_ema)
+            t_fix = t
             continue
         n += _step(k, frame, kf_t, sen, R_nb, ps, vs, wind, offset)
     log_.debug("air-data initial values at %d keyframes", n)
     return n
+
+
+def _learn(frame, p_n0, v_ned, R_nb, h_b, tas, wind, offset, w_ema):
+    """The running means of the wind (N, E) and the baro offset updated at a fix."""
+    if h_b is not None:
+        b = float(h_b) - float(frame.to_lla(p_n0)[2])
+        offset = b if offset is None else offset + w_ema * (b - offset)
+    a = air_velocity_ne(R_nb, float(tas), float(v_ned[2])) if tas is not None else None
+    if a is not None:
+        w_k = v_ned[:2] - a
+        wind = w_k if wind is None else wind + w_ema * (w_k - wind)
+    return wind, offset
 
 
 def _step(k, frame, kf_t, sen, R_nb, ps, vs, wind, offset) -> int:
