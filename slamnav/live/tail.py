@@ -118,26 +118,69 @@ class RtklibTail:
                            g.vel_sigma_n[j], int(g.quality[j])) for j in range(len(g))]
 
 
+#: a file that has not grown for this long (wall clock, s) no longer holds the other back
+HOLD_S = 1.0
+
+
+class _Merge:
+    """Time order across two growing files. Each file is in time order, but the two are read
+    one after the other while a writer appends to both: a poll may find the GNSS file a batch
+    ahead of the IMU file just read. So a sample is released only when every file that is
+    still growing has reached its time (a file idle for :data:`HOLD_S` -- a GNSS outage, the
+    end -- does not hold the other back): the streams then come out merged as the finished
+    files would, however fast or irregularly they are written."""
+
+    def __init__(self, n: int):
+        self.pending: list = []
+        self.last_t = [-np.inf] * n
+        self.grew = [time.monotonic()] * n
+
+    def add(self, i: int, samples: list, now: float) -> None:
+        if samples:
+            self.pending += samples
+            self.last_t[i] = max(self.last_t[i], samples[-1].t)
+            self.grew[i] = now
+
+    def release(self, now: float, final: bool = False) -> list:
+        active = [t for t, g in zip(self.last_t, self.grew) if now - g < HOLD_S]
+        horizon = np.inf if final or len(active) < len(self.last_t) else min(active)
+        self.pending.sort(key=lambda s: (s.t, s.kind))
+        k = len(self.pending) if horizon == np.inf else \
+            next((i for i, s in enumerate(self.pending) if s.t > horizon), len(self.pending))
+        out, self.pending = self.pending[:k], self.pending[k:]
+        return out
+
+
 def tail_arrivals(imu: EurocTail, gnss: RtklibTail | None, *, idle_timeout_s: float,
                   start_timeout_s: float, stop: Callable[[], bool],
                   poll_s: float = 0.05) -> Iterator[Arrival | None]:
-    """New samples of both files in time order per poll; ends after ``idle_timeout_s`` without
-    growth once started (``start_timeout_s`` before, 0: never) or when ``stop()``."""
+    """New samples of both files in time order (:class:`_Merge`); ends after
+    ``idle_timeout_s`` without growth once started (``start_timeout_s`` before, 0: never) or
+    when ``stop()``."""
     t_last, started = time.monotonic(), False
+    files = [imu] + ([gnss] if gnss is not None else [])
+    merge = _Merge(len(files))
     while not stop():
-        new = imu.poll() + (gnss.poll() if gnss is not None else [])
         now = time.monotonic()
-        if not new:
+        grew = False
+        for i, f in enumerate(files):
+            new = f.poll()
+            merge.add(i, new, now)
+            grew |= bool(new)
+        if grew:
+            t_last, started = now, True
+        out = merge.release(now)
+        if not out:
             limit = idle_timeout_s if started else start_timeout_s
             if limit > 0 and now - t_last > limit:
-                return
+                break
             yield None
             time.sleep(poll_s)
             continue
-        t_last, started = now, True
-        new.sort(key=lambda s: (s.t, s.kind))
-        for s in new:
+        for s in out:
             yield Arrival(s, now)
+    for s in merge.release(time.monotonic(), final=True):  # the end: what the files hold
+        yield Arrival(s, time.monotonic())
 
 
 def _R_body_imu(imu_sec, path: Path) -> np.ndarray:

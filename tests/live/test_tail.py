@@ -132,3 +132,25 @@ def test_a_file_that_shrinks_is_an_error(tmp_path):
     p.write_text("a\n")
     with pytest.raises(LogFormatError, match="shrank"):
         g.new_lines()
+
+
+def test_the_merge_holds_a_file_that_is_ahead_until_the_other_catches_up():
+    """A poll reads the IMU file, then the GNSS file, while a writer appends to both: the GNSS
+    file may be ahead. The merge releases only up to the slower growing file, so the order is
+    the finished files' however the reads fall; an idle file stops holding the other back."""
+    from types import SimpleNamespace as S
+
+    from slamnav.live.tail import HOLD_S, _Merge
+    imu = [S(t=0.01 * k, kind="imu") for k in range(300)]
+    gnss = [S(t=0.25 * j, kind="gnss") for j in range(12)]
+    m = _Merge(2)
+    m.add(0, imu[:100], 0.0)  # IMU to 0.99 s
+    m.add(1, gnss[:8], 0.0)  # GNSS already to 1.75 s
+    out = m.release(0.0)
+    assert out[-1].t <= 0.99 and all(s.t <= 0.99 for s in out) and len(m.pending) == 4
+    m.add(0, imu[100:300], 0.1)
+    out2 = m.release(0.1)
+    assert all(a.t <= b.t for a, b in zip(out + out2, (out + out2)[1:]))  # one time order
+    assert max(s.t for s in out2) <= 1.75  # the GNSS file bounds the IMU now
+    out3 = m.release(0.1 + HOLD_S + 0.01)  # the GNSS file idle (an outage): no longer holds
+    assert out3 and out3[-1].t == imu[-1].t and not m.pending
