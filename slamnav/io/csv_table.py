@@ -40,12 +40,12 @@ def write_csv_table(path: str | Path, header: str, columns: Mapping[str, np.ndar
             pacsv.write_csv(table, fh, pacsv.WriteOptions(include_header=False))
         else:
             with ThreadPoolExecutor(k) as pool:
-                for buf in pool.map(_csv_bytes, parts):
+                for buf in pool.map(csv_bytes, parts):
                     fh.write(buf)
     return path
 
 
-def _csv_bytes(table: pa.Table) -> pa.Buffer:
+def csv_bytes(table: pa.Table) -> pa.Buffer:
     sink = pa.BufferOutputStream()
     pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False))
     return sink.getvalue()

@@ -264,7 +264,7 @@ def _noise(sec: ImuSection, source) -> ImuNoiseSpec:
         raise manifest_error(msg, Path(source), key) from None
 
 
-def _gnss_fixes(gs: GnssStream, sec: GnssSection, t: np.ndarray, source) -> GnssFixes:
+def gnss_fixes(gs: GnssStream, sec: GnssSection, t: np.ndarray, source) -> GnssFixes:
     q = gs.quality
     keep = q <= sec.max_q
     if not keep.all():
@@ -322,7 +322,7 @@ def _read_fixes(m: Manifest, gs: GnssStream, t_imu: np.ndarray, ref: int, imu: I
     inside = (t_g >= t_imu[0]) & (t_g <= t_imu[-1])
     if not inside.all():
         log.info("%s: %d GNSS fixes outside the IMU span dropped", path, int((~inside).sum()))
-    fixes = _gnss_fixes(_select(gs, inside), m.gnss, t_g[inside], path)
+    fixes = gnss_fixes(_select(gs, inside), m.gnss, t_g[inside], path)
     if len(fixes) == 0:
         raise DataValidationError(f"no GNSS fix with Q <= {m.gnss.max_q} inside the IMU span",
                                   stream="gnss")

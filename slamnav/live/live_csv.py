@@ -16,7 +16,7 @@ import pyarrow as pa
 
 from ..frames import euler_sigma, quat_to_euler
 from ..io.atomic import atomic_path
-from ..io.csv_table import _csv_bytes
+from ..io.csv_table import csv_bytes
 from ..io.trajectory_csv import trajectory_table
 from ..types import Trajectory
 from .ekf_live import Row
@@ -85,7 +85,7 @@ class LiveCsv:
             return None
         tr = rows_trajectory(self._rows, self.sig_cols, self.label)
         cols, data = trajectory_table(tr, self.time_ref_s)
-        body = bytes(_csv_bytes(_table(cols, data)))
+        body = bytes(csv_bytes(_table(cols, data)))
         if not self._header:
             body = (",".join(cols) + "\n").encode() + body
             self._header = True

@@ -19,7 +19,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from ..errors import LogFormatError
-from ..io.manifest import GnssSection, _gnss_fixes
+from ..io.manifest import GnssSection, gnss_fixes
 from ..io.readers import euroc, rtklib
 from ..io.readers.streams import ReadOptions
 from ..io.readers.text import decode_text
@@ -88,7 +88,7 @@ class EurocTail:
         if not any(s.strip() and not s.lstrip().startswith("#") for s in lines):
             return []
         try:
-            _, ns, vals = euroc._checked_rows(lines, self.f.path)
+            _, ns, vals = euroc.parse_rows(lines, self.f.path)
         except LogFormatError as e:
             raise _renumbered(e, first - 1) from None
         whole, rem = np.divmod(ns, euroc.NS)
@@ -110,10 +110,10 @@ class RtklibTail:
         if not any(s.strip() and not s.lstrip().startswith(("%", "#")) for s in lines):
             return []
         try:
-            gs = rtklib._rtklib_pos(self.f.path, self.header + lines, ReadOptions())
+            gs = rtklib.parse_pos_lines(self.f.path, self.header + lines, ReadOptions())
         except LogFormatError as e:
             raise _renumbered(e, first - 1 - len(self.header)) from None
-        g = _gnss_fixes(gs, self.sec, self.clock.t(gs.t0_s, gs.t), self.f.path)
+        g = gnss_fixes(gs, self.sec, self.clock.t(gs.t0_s, gs.t), self.f.path)
         return [GnssSample(float(g.t[j]), g.lla[j], g.vel_n[j], g.pos_sigma_n[j],
                            g.vel_sigma_n[j], int(g.quality[j])) for j in range(len(g))]
 

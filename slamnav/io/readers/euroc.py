@@ -30,7 +30,7 @@ def read_euroc_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuSt
     raw = read_text_bytes(path)
     rows = _fast_rows(raw)
     if rows is None:
-        rows = parse_text_file(path, lambda lines: _checked_rows(lines, path), raw=raw)
+        rows = parse_text_file(path, lambda lines: parse_rows(lines, path), raw=raw)
     nums, ns, data = rows
     if len(nums) < 2:
         raise LogFormatError(f"needs at least 2 IMU rows, found {len(nums)}", path=path)
@@ -59,7 +59,7 @@ def _fast_rows(raw: bytes):
     return np.arange(len(ns), dtype=np.int64) + n_header + 1, ns, vals
 
 
-def _checked_rows(lines: list[str], path: Path):
+def parse_rows(lines: list[str], path: Path):
     nums, stamps, vals = [], [], []
     for lineno, s in iter_data_lines(lines, ("#",)):
         f = split_fields(s, ",")

@@ -87,10 +87,10 @@ def _time(tok0: str, tok1: str, tsys: str, path, line: int) -> tuple[int, float]
 
 def read_rtklib_pos(path: str | Path, opts: ReadOptions = ReadOptions()) -> GnssStream:
     path = Path(path)
-    return parse_text_file(path, lambda lines: _rtklib_pos(path, lines, opts))
+    return parse_text_file(path, lambda lines: parse_pos_lines(path, lines, opts))
 
 
-def _rtklib_pos(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
+def parse_pos_lines(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     tsys, cols, geodetic = _header(lines, path)
     if tsys is None:
         tsys = "GPST"
