@@ -44,8 +44,8 @@ def _every_stream(fmt: str, path) -> None:
             continue
         try:
             _check_stream(fn(path))
-        except SlamnavError:
-            pass
+        except SlamnavError:  # the other allowed outcome: a typed refusal (anything else fails)
+            continue
 
 
 #: one corruption: (operation, position as a fraction of the file, byte, inserted bytes)
