@@ -28,5 +28,7 @@ MG_TO_MPS2 = 1e-3 * G0_STD
 MPS2_TO_MG = 1e3 / G0_STD
 #: parts per million -> a pure ratio
 PPM_TO_RATIO = 1e-6
+#: mrad -> rad
+MRAD_TO_RAD = 1e-3
 #: a pure ratio -> parts per million
 RATIO_TO_PPM = 1e6

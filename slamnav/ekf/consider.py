@@ -17,8 +17,9 @@ counts fully.
 
 Signals are in body FRD. The load ``df = f - (0, 0, -g0)`` is the specific force beyond level
 flight: the constant level-flight part of every ``f``-proportional term is a bias, and the
-bias states absorb it. The magnitudes come from the IMU's noise specification (``meta.imu_noise``)
-and the ``[ekf]`` configuration, never from the drawn truth:
+bias states absorb it. The magnitudes are the EKF's :class:`~slamnav.imu_belief.ImuBelief`
+(:func:`slamnav.imu_belief.ekf_belief`: the IMU's noise specification with the ``[ekf]``
+overrides), never the drawn truth:
 
 - gyro misalignment: ``ekf.gyro_misalign_sigma_mrad`` (default the noise spec's
   ``gyro_misalign_sigma``; when unknown 3 x the gyro scale-factor sigma, at most 0.5 mrad), all
@@ -36,15 +37,13 @@ and the ``[ekf]`` configuration, never from the drawn truth:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..types import G0_STD, ImuNoiseSpec
-from ..units import DPH_TO_RPS, PPM_TO_RATIO
+from ..types import G0_STD
 from ..config.ekf import CONSIDER_KINDS, EkfConfig, parse_consider_states
-from ..imu_belief import misalign_sigma
+from ..imu_belief import ImuBelief
 
 
 #: accelerometer misalignments held by the accel_misalign block (paper's delta_yx, delta_yz,
@@ -68,63 +67,14 @@ class ConsiderNoise:
         return ConsiderNoise(z, z.copy(), np.zeros(3), z.copy(), float(tau))
 
 
-def _sigma(value: float | None, default: float, scale: float) -> float:
-    """None: the default; otherwise value * scale (0 switches the term off)."""
-    return default if value is None else value * scale
-
-
-def gyro_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
-    """1-sigma (rad) of the gyro non-orthogonality terms: ``ekf.gyro_misalign_sigma_mrad`` when
-    set, else the noise spec's ``gyro_misalign_sigma`` when known, else 3 x the gyro
-    scale-factor sigma, at most 0.5 mrad."""
-    return misalign_sigma(cfg.gyro_misalign_sigma_mrad, scale_sigmas(cfg, noise)[0],
-                          noise.gyro_misalign_sigma)
-
-
-def accel_misalign_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
-    """1-sigma (rad) of the accelerometer misalignments (the prior of the estimated ones and the
-    consider magnitude of the others): ``ekf.accel_misalign_sigma_mrad`` when set, else the
-    noise spec's ``accel_misalign_sigma`` when known, else 1 mrad."""
-    if cfg.accel_misalign_sigma_mrad is not None:
-        return cfg.accel_misalign_sigma_mrad * 1e-3
-    if math.isfinite(noise.accel_misalign_sigma):
-        return noise.accel_misalign_sigma
-    return DEFAULT_ACCEL_MISALIGN_RAD
-
-
-def gyro_gdep_sigma(cfg: EkfConfig, noise: ImuNoiseSpec) -> float:
-    """1-sigma of the g-dependent gyro drift, rad/s per g: ``ekf.gyro_gdep_sigma_dph_per_g``
-    when set, else the gyro bias's total sigma (turn-on and in-run) per g."""
-    return (cfg.gyro_gdep_sigma_dph_per_g * DPH_TO_RPS if cfg.gyro_gdep_sigma_dph_per_g is not None
-            else noise.gyro_bias_total_sigma)
-
-
-#: accelerometer misalignment 1-sigma when neither the config nor the noise spec gives one, rad
-DEFAULT_ACCEL_MISALIGN_RAD = 1.0e-3
-
-
-def scale_sigmas(cfg: EkfConfig, noise: ImuNoiseSpec) -> tuple[float, float]:
-    """1-sigma (unitless) of the gyro and accelerometer scale factors: the noise spec's, or
-    ``ekf.default_scale_sigma_ppm`` where it gives 0."""
-    return (noise.gyro_scale_sigma or cfg.default_scale_sigma_ppm * PPM_TO_RATIO,
-            noise.accel_scale_sigma or cfg.default_scale_sigma_ppm * PPM_TO_RATIO)
-
-
-def _magnitudes(cfg: EkfConfig, noise: ImuNoiseSpec):
-    sg, sa = scale_sigmas(cfg, noise)
-    s_mis = gyro_misalign_sigma(cfg, noise)
-    return sg, sa, s_mis, gyro_gdep_sigma(cfg, noise)
-
-
-def build_consider_states(cfg: EkfConfig, noise: ImuNoiseSpec, par_index):
+def build_consider_states(cfg: EkfConfig, belief: ImuBelief, par_index):
     """Schmidt consider *states* of ``cfg.consider_states``: random constants carried in the
     covariance (never estimated, never fed back). Returns ``(code, sigma0)``: ``code[s] =
     9 type + 3 a + j`` (types of :data:`CONSIDER_KINDS`: the error on sensor axis ``a`` per
     unit of signal component ``j``, body FRD) and the prior 1-sigma of each, from what the
     filter is told (the same magnitudes as the consider-noise)."""
     est = set(int(i) for i in par_index)
-    sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
-    s_am = accel_misalign_sigma(cfg, noise)
+    s_mis, s_gd, s_am = belief.gyro_misalign_sigma, belief.gyro_gdep_sigma, belief.accel_misalign_sigma
     code, sig = [], []
     for nm in parse_consider_states(cfg.consider_states):
         typ = CONSIDER_KINDS[nm]
@@ -143,16 +93,16 @@ def build_consider_states(cfg: EkfConfig, noise: ImuNoiseSpec, par_index):
     return np.array(code, dtype=np.int64), np.array(sig, dtype=float)
 
 
-def build_consider(cfg: EkfConfig, noise: ImuNoiseSpec, par_index) -> ConsiderNoise:
+def build_consider(cfg: EkfConfig, belief: ImuBelief, par_index) -> ConsiderNoise:
     """The consider-noise for the instrument parameters not in ``par_index`` (indices into the
     18 parameters of :mod:`slamnav.ins._kernels`) and not carried as consider states
     (``cfg.consider_states``)."""
     est = set(int(i) for i in par_index)
     kinds = set(parse_consider_states(cfg.consider_states))
     tau = float(cfg.consider_window_s)
-    sg, sa, s_mis, s_gd = _magnitudes(cfg, noise)
-    s_ae = _sigma(cfg.gyro_aniso_sigma_dph_per_g2, 0.1 * s_gd, DPH_TO_RPS)
-    s_am = accel_misalign_sigma(cfg, noise)
+    sg, sa = belief.gyro_scale_sigma, belief.accel_scale_sigma
+    s_mis, s_gd, s_am = belief.gyro_misalign_sigma, belief.gyro_gdep_sigma, belief.accel_misalign_sigma
+    s_ae = belief.gyro_aniso_sigma
     c_w = np.full((3, 3), s_mis ** 2)
     if "gyro_misalign" in kinds:  # the diagonal (scale factors) stays consider-noise
         c_w[~np.eye(3, dtype=bool)] = 0.0

@@ -18,8 +18,10 @@ import numpy as np
 
 from .. import geo
 from ..config import SlamnavConfig
+from ..config.ekf import EkfConfig
 from ..errors import ConfigError, EstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
+from ..imu_belief import ekf_belief
 from ..frames import euler_sigma, euler_to_dcm, quat_mul, quat_to_euler, rotvec_to_quat
 from ..ins.alignment import Alignment, coarse_alignment
 from ..ins.mechanization import increments_from_rates
@@ -62,11 +64,12 @@ class EkfEstimator:
         gnss, n_bad = clean_gnss(log_.gnss)
         counters["gnss_nonfinite_dropped"] = n_bad
         meta = log_.meta
-        layout = aircraft_layout(build_layout(cfg, meta.imu_noise), log_, config.aircraft)
+        layout = aircraft_layout(build_layout(cfg, ekf_belief(meta.imu_noise, cfg)), log_,
+                                 config.aircraft)
         stills = detect_standstills(t, gyro, accel, meta.imu_noise, gnss, StillThresholds(
             gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
             max_speed_mps=cfg.standstill_max_speed_mps))
-        align = initial_state(t, gyro, accel, gnss, meta, config, stills)
+        align = initial_state(t, gyro, accel, gnss, meta, cfg, stills)
         dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
         sat = detect_saturation(gyro, accel, ImuRange.from_extra(meta.extra))
         jumps = time_tag_jumps(gnss)
@@ -116,9 +119,10 @@ class EkfEstimator:
         return RunResult(self.name, traj, None, extra, diag, note)
 
 
-def initial_state(t, gyro, accel, gnss, meta, config: SlamnavConfig,
+def initial_state(t, gyro, accel, gnss, meta, cfg: EkfConfig,
                   standstills=None) -> Alignment:
-    cfg = config.ekf
+    """The filter's initial state: from ``[ekf]`` (``init_mode = "config"``) or the coarse
+    alignment on the log."""
     if cfg.init_mode == "config":
         t0 = cfg.init_time_s[0] if cfg.init_time_s else t[0]
         k0 = int(np.clip(np.searchsorted(t, t0, side="left"), 0, t.size - 2))

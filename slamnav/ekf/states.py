@@ -24,17 +24,15 @@ accelerometer white noise (3 + 3) plus one driving noise per triad block, so the
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import ConfigError
-from ..types import G0_STD, ImuNoiseSpec
-from ..units import DPH_TO_RPS, MG_TO_MPS2
+from ..types import G0_STD
 from ..config.ekf import EkfConfig
-from .consider import (ConsiderNoise, accel_misalign_sigma, build_consider, build_consider_states,
-                       gyro_gdep_sigma, scale_sigmas)
+from ..imu_belief import ImuBelief
+from .consider import ConsiderNoise, build_consider, build_consider_states
 
 #: block name -> (first parameter index in the 18-vector, size)
 INSTRUMENT_BLOCKS = {
@@ -133,13 +131,7 @@ def parse_blocks(states: str) -> tuple[str, ...]:
     return names
 
 
-def _inrun(value: float | None, unit: float, sigma: float) -> float:
-    """The in-run bias instability driving a bias state (SI): ``value`` in ``unit`` when set
-    (the ``ekf.*_bias_instability_*`` override), else the spec's ``sigma``."""
-    return sigma if value is None else value * unit
-
-
-def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec,
+def level_bias_variance(cfg: EkfConfig, belief: ImuBelief,
                         names) -> tuple[np.ndarray, np.ndarray]:
     """Per body axis (FRD), the variance the unestimated ``f``-proportional terms add to the
     gyro / accelerometer bias in level flight, ``f = (0, 0, -g0)``: the g-dependent drift
@@ -151,8 +143,7 @@ def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec,
     that constant part.
 
     Only for a *split* noise spec, one that gives the instrument's misalignment sigma apart
-    from its bias (``gyro_misalign_sigma`` / ``accel_misalign_sigma`` known, as the
-    simulator's belief does): its bias figures describe the bias alone. A single data-sheet
+    from its bias (``belief.*_misalign_in_spec``, as the simulator's belief does): its bias figures describe the bias alone. A single data-sheet
     bias figure (the presets, most logs) is measured at 1 g and already holds these level
     terms, so nothing is added. Zeros when ``ekf.level_bias_prior`` is false."""
     vg, va = np.zeros(3), np.zeros(3)
@@ -162,20 +153,21 @@ def level_bias_variance(cfg: EkfConfig, noise: ImuNoiseSpec,
     for nm in names:
         i0, s = INSTRUMENT_BLOCKS[nm]
         est |= set(range(i0, i0 + s))
-    if cfg.consider_gyro_gdep and math.isfinite(noise.gyro_misalign_sigma):
-        vg[:] = gyro_gdep_sigma(cfg, noise) ** 2
+    if cfg.consider_gyro_gdep and belief.gyro_misalign_in_spec:
+        vg[:] = belief.gyro_gdep_sigma ** 2
         if 17 in est:  # G_g[2, 2], the vertical gyro's axial term, is a state
             vg[2] = 0.0
-    if math.isfinite(noise.accel_misalign_sigma):
+    if belief.accel_misalign_in_spec:
         if cfg.consider_accel_misalign:
-            va[0:2] = (G0_STD * accel_misalign_sigma(cfg, noise)) ** 2
+            va[0:2] = (G0_STD * belief.accel_misalign_sigma) ** 2
         if 11 not in est and cfg.consider_scale:
-            va[2] = (G0_STD * scale_sigmas(cfg, noise)[1]) ** 2
+            va[2] = (G0_STD * belief.accel_scale_sigma) ** 2
     return vg, va
 
 
-def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
-    """The state layout of ``cfg.states`` with the stochastic model of ``noise``."""
+def build_layout(cfg: EkfConfig, belief: ImuBelief) -> StateLayout:
+    """The state layout of ``cfg.states`` with the stochastic model of ``belief``
+    (:func:`slamnav.imu_belief.ekf_belief`)."""
     names = parse_blocks(cfg.states)
     blocks = NAV_BLOCKS + tuple((nm, INSTRUMENT_BLOCKS[nm][1]) for nm in names)
     n = sum(s for _, s in blocks)
@@ -183,15 +175,14 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
     decay = np.zeros(n)
     qc = np.zeros(n)
     sigma0 = np.zeros(n)
-    qc[3:6] = noise.accel_vrw ** 2
-    qc[6:9] = noise.gyro_arw ** 2
-    tau = noise.bias_corr_time_s
-    gm = not (math.isinf(tau) or tau > 1e7)
+    qc[3:6] = belief.accel_vrw ** 2
+    qc[6:9] = belief.gyro_arw ** 2
+    tau = belief.bias_corr_time_s
+    gm = not belief.bias_is_random_walk
     t_rw = cfg.instrument_rw_time_s
-    sg, sa = scale_sigmas(cfg, noise)
-    sm = accel_misalign_sigma(cfg, noise)
-    sgd = gyro_gdep_sigma(cfg, noise)
-    lvl_g, lvl_a = level_bias_variance(cfg, noise, names)
+    sg, sa = belief.gyro_scale_sigma, belief.accel_scale_sigma
+    sm, sgd = belief.accel_misalign_sigma, belief.gyro_gdep_sigma
+    lvl_g, lvl_a = level_bias_variance(cfg, belief, names)
     n_noise = 6
     i = 9
     for nm in names:
@@ -205,16 +196,13 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
             # (e^{-2t/tau}) tells the filter that a constant it has not yet observed fades; the
             # in-run Gauss-Markov is then propagated as the random walk of its driving density
             # 2 s^2 / tau (the same for t << tau, conservative beyond)
-            sigma0[sl] = np.sqrt(noise.gyro_bias_total_sigma ** 2 + lvl_g)
-            decay[sl] = 1.0 / tau if gm and noise.gyro_bias_turn_on_sigma == 0.0 else 0.0
-            qc[sl] = noise.gauss_markov_density(
-                _inrun(cfg.gyro_bias_instability_dph, DPH_TO_RPS, noise.gyro_bias_sigma), tau) ** 2
+            sigma0[sl] = np.sqrt(belief.gyro_bias_prior_sigma ** 2 + lvl_g)
+            decay[sl] = 1.0 / tau if gm and belief.gyro_bias_turn_on_sigma == 0.0 else 0.0
+            qc[sl] = belief.gyro_bias_rw ** 2
         elif nm == "accel_bias":
-            sigma0[sl] = np.sqrt(noise.accel_bias_total_sigma ** 2 + lvl_a)
-            decay[sl] = 1.0 / tau if gm and noise.accel_bias_turn_on_sigma == 0.0 else 0.0
-            qc[sl] = noise.gauss_markov_density(
-                _inrun(cfg.accel_bias_instability_mg, MG_TO_MPS2, noise.accel_bias_sigma),
-                tau) ** 2
+            sigma0[sl] = np.sqrt(belief.accel_bias_prior_sigma ** 2 + lvl_a)
+            decay[sl] = 1.0 / tau if gm and belief.accel_bias_turn_on_sigma == 0.0 else 0.0
+            qc[sl] = belief.accel_bias_rw ** 2
         else:
             sig = {"gyro_scale": sg, "gyro_scale_vertical": sg, "accel_scale": sa,
                    "accel_misalign": sm, "gyro_gdep": sgd, "gyro_gdep_vertical": sgd}[nm]
@@ -226,6 +214,6 @@ def build_layout(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
         i += s
     sigma0 = np.maximum(sigma0, 1e-12)
     par_index = np.array(par_index, dtype=np.int64)
-    code, sig_c = build_consider_states(cfg, noise, par_index)
+    code, sig_c = build_consider_states(cfg, belief, par_index)
     return StateLayout(blocks, par_index, decay, qc, sigma0, n_noise,
-                       build_consider(cfg, noise, par_index), code, sig_c)
+                       build_consider(cfg, belief, par_index), code, sig_c)

@@ -4,8 +4,8 @@ interval, with the normal gravity at the interval's start position expressed in 
 
 GTSAM's navigation frame is ``n0`` (NED at the origin, see :mod:`slamnav.graph.tangent`) and its
 body frame is the IMU's FRD body frame, so samples go in unchanged (rad/s, m/s^2). The bias model is
-CombinedImuFactor's random walk, driven by the densities of :class:`~slamnav.types.ImuNoiseSpec`
-(a Gauss-Markov bias is approximated by the random walk with the same driving density; the
+CombinedImuFactor's random walk, driven by the densities of the graph's
+:class:`~slamnav.imu_belief.ImuBelief` (:func:`slamnav.imu_belief.graph_belief`; a Gauss-Markov bias is approximated by the random walk with the same driving density; the
 start-up prior bounds the bias at its 1-sigma).
 """
 
@@ -14,10 +14,10 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 
-from ..types import ImuNoiseSpec
+from ..imu_belief import ImuBelief
 
 
-def make_params(noise: ImuNoiseSpec, g_n0: np.ndarray, omega_ie_n0: np.ndarray,
+def make_params(noise: ImuBelief, g_n0: np.ndarray, omega_ie_n0: np.ndarray,
                 integration_sigma: float, extra_gyro_bias_var: np.ndarray | None = None,
                 extra_accel_bias_var: np.ndarray | None = None, extra_gyro_white_var: float = 0.0,
                 extra_accel_white_var: float = 0.0) -> gtsam.PreintegrationCombinedParams:

@@ -28,7 +28,7 @@ import math
 import gtsam
 import numpy as np
 
-from ..types import ImuNoiseSpec
+from ..imu_belief import ImuBelief
 from .keys import B
 
 #: slow bias C(k) (gtsam order accel, gyro) and the scale/misalignment vector
@@ -60,7 +60,7 @@ def kappa_sigmas(gyro_scale: float, gyro_misalign: float, accel_scale: float,
     return np.maximum(np.r_[g, a], 1e-9)
 
 
-def bias_step_sigmas(noise: ImuNoiseSpec, dt: float) -> np.ndarray:
+def bias_step_sigmas(noise: ImuBelief, dt: float) -> np.ndarray:
     """1-sigmas (accel, gyro) of the spec's bias random walk over ``dt`` seconds."""
     return np.r_[np.full(3, max(noise.accel_bias_rw, 1e-12) * math.sqrt(dt)),
                  np.full(3, max(noise.gyro_bias_rw, 1e-12) * math.sqrt(dt))]

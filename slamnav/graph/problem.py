@@ -14,7 +14,6 @@ causal too).
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from dataclasses import dataclass, field
@@ -24,10 +23,10 @@ import numpy as np
 
 from .. import frames
 from ..errors import EstimatorError
-from ..imu_belief import misalign_sigma
+from ..imu_belief import ImuBelief, graph_belief
 from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, warning_text
-from ..types import FlightLog, ImuNoiseSpec
+from ..types import FlightLog
 from . import alignment, factors as fb, imu_calibration as ic, latency as lat
 from ..config.graph import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
@@ -180,21 +179,7 @@ def _fault_warnings(sat, gfix, imu_t: np.ndarray, counters: dict) -> list[str]:
     return warnings
 
 
-def graph_bias_noise(noise: ImuNoiseSpec) -> ImuNoiseSpec:
-    """The noise spec whose bias random walk the graph uses: the whole bias (turn-on and in-run,
-    ``*_bias_total_sigma``) as the one Gauss-Markov sigma, i.e. the graph's bias model of before
-    the turn-on field. Measured on ``paper_uav`` (docs/graph.md): driving the random walk with the
-    in-run part alone doubles the default graph's NEES (46 -> 89), because the random walk also
-    absorbs the scale factors and misalignments the default graph does not model. For a spec
-    without a turn-on part this is the spec itself."""
-    if noise.gyro_bias_turn_on_sigma == 0.0 and noise.accel_bias_turn_on_sigma == 0.0:
-        return noise
-    return dataclasses.replace(noise, gyro_bias_sigma=noise.gyro_bias_total_sigma,
-                               accel_bias_sigma=noise.accel_bias_total_sigma,
-                               gyro_bias_turn_on_sigma=0.0, accel_bias_turn_on_sigma=0.0)
-
-
-def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray,
+def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, belief: ImuBelief,
                               cfg: GraphConfig) -> tuple[np.ndarray, np.ndarray] | None:
     """Extra bias random-walk variance densities per keyframe interval ((K-1, 3) gyro
     (rad/s)^2/s, accel (m/s^2)^2/s), or None when ``cfg.unmodelled_imu_errors`` is off.
@@ -203,23 +188,18 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray
     ``b + (S + M) u`` move when the input ``u`` (rate, specific force) changes. The factor of
     interval k-1 -> k carries the variance of the change between the mean inputs of intervals
     k-2 and k-1 (known when it is added: causal, one interval late), as a density over its
-    length. Magnitudes: the noise spec's scale sigmas and the misalignment rule above. Changes
+    length. Magnitudes: the belief's scale and misalignment sigmas (:func:`graph_belief`). Changes
     within 3 sigma of the white noise of the two means (ARW, VRW) are not counted: the noise
     alone would otherwise widen the random walk everywhere (2x the tactical spec's density)."""
     if not cfg.unmodelled_imu_errors:
         return None
-    noise = log.meta.imu_noise
     T, w_mean, f_mean = interval_means(log, seg)
     # white noise of the difference of two interval means, 3-sigma: not an input change
     pair = np.sqrt(1.0 / T[1:] + 1.0 / T[:-1])
-    vg = unmodelled_bias_var(w_mean, noise.gyro_scale_sigma,
-                             misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, noise.gyro_scale_sigma,
-                                            noise.gyro_misalign_sigma),
-                             _DEADBAND_SIGMAS * noise.gyro_arw * pair)
-    va = unmodelled_bias_var(f_mean, noise.accel_scale_sigma,
-                             misalign_sigma(cfg.unmodelled_accel_misalign_mrad, noise.accel_scale_sigma,
-                                            noise.accel_misalign_sigma),
-                             _DEADBAND_SIGMAS * noise.accel_vrw * pair)
+    vg = unmodelled_bias_var(w_mean, belief.gyro_scale_sigma, belief.gyro_misalign_sigma,
+                             _DEADBAND_SIGMAS * belief.gyro_arw * pair)
+    va = unmodelled_bias_var(f_mean, belief.accel_scale_sigma, belief.accel_misalign_sigma,
+                             _DEADBAND_SIGMAS * belief.accel_vrw * pair)
 
     def lagged(v):  # interval k-1 carries the change into interval k-1 (row k-1 of v)
         return np.vstack([np.zeros((1, 3)), v[:-1]]) / T[:, None]
@@ -227,19 +207,17 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray
     return lagged(vg), lagged(va)
 
 
-def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg: GraphConfig,
-                         facs: list, sba: float, sbg: float) -> list:
+def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, belief: ImuBelief,
+                         facs: list) -> list:
     """Factors of the estimated scale factors / misalignments (:mod:`.imu_calibration`) appended to
     ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
     start-up bias prior goes on the slow bias ``c(0)``."""
-    noise = graph_bias_noise(log.meta.imu_noise)
     T, w_mean, f_mean = interval_means(log, seg)
     # the last keyframe has no interval of its own: it keeps the last interval's input
     w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
-    sg, sa = noise.gyro_scale_sigma, noise.accel_scale_sigma
-    sig_k = ic.kappa_sigmas(
-        sg, misalign_sigma(cfg.unmodelled_gyro_misalign_mrad, sg, noise.gyro_misalign_sigma),
-        sa, misalign_sigma(cfg.unmodelled_accel_misalign_mrad, sa, noise.accel_misalign_sigma))
+    sig_k = ic.kappa_sigmas(belief.gyro_scale_sigma, belief.gyro_misalign_sigma,
+                            belief.accel_scale_sigma, belief.accel_misalign_sigma)
+    sba, sbg = belief.accel_bias_prior_sigma, belief.gyro_bias_prior_sigma
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
     facs[0].append(ic.kappa_prior(sig_k))
     sig0 = np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]
@@ -255,9 +233,9 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
             if k > 0:
                 facs[k].append(ic.kappa_between(j, sig_k, ic.SEGMENT_S))
         facs[k].append(ic.effective_bias_factor(k, f_mean[k], w_mean[k],
-                                                ic.bias_step_sigmas(noise, T[k]), j))
+                                                ic.bias_step_sigmas(belief, T[k]), j))
         if k > 0:
-            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(noise, T[k - 1])))
+            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(belief, T[k - 1])))
         values.append(v)
     return values
 
@@ -298,11 +276,11 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         raise EstimatorError("flight too short for a factor graph (fewer than 2 keyframes)")
     seg = split_imu(imu.t, kf_t)
     fix = fix_at_keyframes(g.t, kf_t)
-    noise = graph_bias_noise(log.meta.imu_noise)
+    belief = graph_belief(log.meta.imu_noise, cfg)
     arm = np.asarray(log.meta.lever_arm_b, float)
     K = kf_t.size
     R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
-    extra = unmodelled_bias_densities(log, seg, kf_t, cfg)
+    extra = unmodelled_bias_densities(log, seg, belief, cfg)
     sat = detect_saturation(imu.gyro, imu.accel, ImuRange.from_extra(log.meta.extra))
     calib = cfg.estimate_imu_scale_misalignment
     integrate = preintegrate_const_bias if calib else preintegrate
@@ -332,7 +310,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             if g_at is None or np.linalg.norm(ps[k - 1] - g_at) > _GRAVITY_REFRESH_M:
                 g_at, g_vec = ps[k - 1].copy(), frame.gravity_n0(ps[k - 1])
                 # one parameter object per gravity vector, shared by the intervals that use it
-                params = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
+                params = make_params(belief, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
             p_k = params
             s = slice(seg.start[k - 1], seg.start[k])
             smp = seg.sample[s]
@@ -340,7 +318,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             q_a = saturation_white_var(seg.dt[s], sat.accel[smp], sat.accel_rail)
             ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
             if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
-                p_k = make_params(noise, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
+                p_k = make_params(belief, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
                                   extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
                                   q_g, q_a)
             pim = integrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
@@ -400,15 +378,13 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     has_v0 = fix[0] >= 0 and g.has_vel[fix[0]] and cfg.use_gnss_velocity
     vsig = 10.0 * cfg.prior_vel_sigma_mps if has_v0 else cfg.prior_vel_sigma_mps
     facs[0].append(fb.velocity_prior_factor(0, vs[0], np.eye(3) * vsig**2))
-    # start-up bias prior: the whole bias (turn-on and in-run); its random walk too
-    # (graph_bias_noise)
-    sba = cfg.prior_accel_bias_sigma if cfg.prior_accel_bias_sigma is not None else noise.accel_bias_total_sigma
-    sbg = cfg.prior_gyro_bias_sigma if cfg.prior_gyro_bias_sigma is not None else noise.gyro_bias_total_sigma
+    # start-up bias prior: the whole bias (turn-on and in-run); its random walk too (graph_belief)
     extra_values: list = []
     if calib:
-        extra_values = _calibration_factors(log, seg, kf_t, cfg, facs, sba, sbg)
+        extra_values = _calibration_factors(log, seg, kf_t, belief, facs)
     else:
-        facs[0].append(fb.bias_prior_factor(0, zero, sba, sbg))
+        facs[0].append(fb.bias_prior_factor(0, zero, belief.accel_bias_prior_sigma,
+                                            belief.gyro_bias_prior_sigma))
     lat_seg = None
     if cfg.estimate_gnss_latency:
         lat_seg = lat.fix_segments(g.t, cfg.gnss_latency_segment_s,

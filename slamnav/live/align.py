@@ -67,5 +67,5 @@ class AlignBuffer:
         stills = detect_standstills(t, gyro, accel, self.meta.imu_noise, gnss, StillThresholds(
             gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
             max_speed_mps=cfg.standstill_max_speed_mps))
-        align = initial_state(t, gyro, accel, gnss, self.meta, self.config, stills)
+        align = initial_state(t, gyro, accel, gnss, self.meta, self.config.ekf, stills)
         return Buffered(t, gyro, accel, gnss, align)

@@ -23,6 +23,7 @@ from ..config import SlamnavConfig
 from ..ekf.fix_update import Fix
 from ..ekf.gating import GateBook
 from ..ekf.states import build_layout
+from ..imu_belief import ekf_belief
 from ..ekf.stepper import ForwardStepper, StepTiming
 from ..ins.mechanization import increments_from_rates
 from ..types import FlightMeta
@@ -52,7 +53,7 @@ class TimedAid(Protocol):
 class LiveEkf:
     def __init__(self, config: SlamnavConfig, meta: FlightMeta, aids: Sequence[TimedAid] = ()):
         self.config, self.cfg, self.meta = config, config.ekf, meta
-        self.layout = build_layout(self.cfg, meta.imu_noise)
+        self.layout = build_layout(self.cfg, ekf_belief(meta.imu_noise, self.cfg))
         self.aids = tuple(aids)
         self._buf: AlignBuffer | None = AlignBuffer(config, meta)
         self.st: ForwardStepper | None = None

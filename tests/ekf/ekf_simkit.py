@@ -10,8 +10,15 @@ import numpy as np
 from slamnav import frames
 from slamnav.config import SlamnavConfig
 from slamnav.config.ekf import EkfConfig
+from slamnav.ekf.states import StateLayout, build_layout
+from slamnav.imu_belief import ekf_belief
 from slamnav.resources import shipped_path
+from slamnav.types import ImuNoiseSpec
 
+
+def layout_of(cfg: EkfConfig, noise: ImuNoiseSpec) -> StateLayout:
+    """The EKF's state layout for the noise spec ``noise`` as the estimator resolves it."""
+    return build_layout(cfg, ekf_belief(noise, cfg))
 
 
 @lru_cache(maxsize=8)

@@ -10,6 +10,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
+from ekf_simkit import layout_of
 from slamnav import geo
 from slamnav.config.aircraft import AircraftConfig
 from slamnav.config import SlamnavConfig
@@ -18,7 +19,6 @@ from slamnav.ekf.aircraft_models import (airspeed_zhr, baro_zhr, heading_zhr, si
 from slamnav.ekf.aircraft_states import with_aircraft_blocks
 from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.estimator import make_estimator
-from slamnav.ekf.states import build_layout
 from slamnav.frames import euler_to_dcm, quat_to_dcm, quat_to_euler, rotvec_to_quat
 from slamnav.imu_presets import preset
 from slamnav.resources import shipped_path
@@ -100,7 +100,7 @@ def test_sideslip_jacobian():
 
 
 def test_aircraft_blocks_are_optional_and_drive_no_navigation_error():
-    base = build_layout(EkfConfig(), preset("industrial-mems"))
+    base = layout_of(EkfConfig(), preset("industrial-mems"))
     assert base.n == 25 and with_aircraft_blocks(base, (), AircraftConfig()) is base
     lay = with_aircraft_blocks(base, ("wind", "baro_bias"), AircraftConfig())
     assert lay.n == 28 and lay.names()[-2:] == ("baro_bias", "wind") and lay.n_par == 21

@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
+from ekf_simkit import layout_of
 from slamnav.config.ekf import EkfConfig
-from slamnav.ekf.states import build_layout
 from slamnav.imu_presets import preset
 
 DPH = math.pi / 180.0 / 3600.0
@@ -27,14 +27,14 @@ def _split_spec():
 
 
 def test_initial_bias_sigma_is_turn_on_and_instability():
-    lay = build_layout(EkfConfig(level_bias_prior=False), _split_spec())
+    lay = layout_of(EkfConfig(level_bias_prior=False), _split_spec())
     g, a = lay.slice("gyro_bias"), lay.slice("accel_bias")
     np.testing.assert_allclose(lay.sigma0[g], math.sqrt(1.0 ** 2 + 0.35 ** 2) * DPH, rtol=1e-12)
     np.testing.assert_allclose(lay.sigma0[a], math.sqrt(1.0 ** 2 + 0.05 ** 2) * MG, rtol=1e-12)
 
 
 def test_bias_process_noise_is_the_gauss_markov_density_of_the_instability_alone():
-    lay = build_layout(EkfConfig(), _split_spec())
+    lay = layout_of(EkfConfig(), _split_spec())
     g, a = lay.slice("gyro_bias"), lay.slice("accel_bias")
     tau = 3600.0
     # driving density of a first-order Gauss-Markov of stationary variance s^2: qc = 2 s^2 / tau;
@@ -46,7 +46,7 @@ def test_bias_process_noise_is_the_gauss_markov_density_of_the_instability_alone
     # the stationary variance of that process (qc tau / 2) is the in-run part, not the total
     np.testing.assert_allclose(lay.qc[a] * tau / 2.0, (0.05 * MG) ** 2, rtol=1e-12)
     # config override of the instability: driving noise only, the prior stays the spec's total
-    lay2 = build_layout(EkfConfig(gyro_bias_instability_dph=0.1, accel_bias_instability_mg=0.0),
+    lay2 = layout_of(EkfConfig(gyro_bias_instability_dph=0.1, accel_bias_instability_mg=0.0),
                         _split_spec())
     np.testing.assert_allclose(lay2.qc[g], 2.0 * (0.1 * DPH) ** 2 / tau, rtol=1e-12)
     np.testing.assert_allclose(lay2.qc[a], 0.0, atol=0.0)
@@ -57,7 +57,7 @@ def test_old_spec_without_turn_on_keeps_its_meaning():
     """A spec without the turn-on part (old logs, the presets): one Gauss-Markov bias of the
     spec's sigma drives the state and is its prior, as before."""
     old = preset("tactical")
-    lay = build_layout(EkfConfig(), old)  # one bias figure: measured at 1 g, nothing added
+    lay = layout_of(EkfConfig(), old)  # one bias figure: measured at 1 g, nothing added
     g = lay.slice("gyro_bias")
     np.testing.assert_allclose(lay.sigma0[g], 1.0 * DPH, rtol=1e-12)
     np.testing.assert_allclose(lay.qc[g], 2.0 * (1.0 * DPH) ** 2 / 3600.0, rtol=1e-12)
@@ -68,16 +68,16 @@ def test_old_spec_without_turn_on_keeps_its_meaning():
 
 
 def test_misalignment_priors_from_the_spec_and_config_overrides():
-    lay = build_layout(EkfConfig(), _split_spec())
+    lay = layout_of(EkfConfig(), _split_spec())
     assert lay.n_consider == 6
     np.testing.assert_allclose(lay.consider_sigma0, 0.7e-3, rtol=1e-12)
     np.testing.assert_allclose(lay.sigma0[lay.slice("accel_misalign")], 0.3e-3, rtol=1e-12)
     # the accelerometer misalignments no state holds get the same sigma as consider-noise
-    c = build_layout(EkfConfig(consider_states=""), _split_spec()).consider
+    c = layout_of(EkfConfig(consider_states=""), _split_spec()).consider
     assert c.c_af[0, 1] == pytest.approx((0.3e-3) ** 2, rel=1e-12)
     assert c.c_w[0, 1] == pytest.approx((0.7e-3) ** 2, rel=1e-12)
     # explicit config values win over the spec
-    lay3 = build_layout(EkfConfig(gyro_misalign_sigma_mrad=0.2, accel_misalign_sigma_mrad=2.0),
+    lay3 = layout_of(EkfConfig(gyro_misalign_sigma_mrad=0.2, accel_misalign_sigma_mrad=2.0),
                         _split_spec())
     np.testing.assert_allclose(lay3.consider_sigma0, 0.2e-3, rtol=1e-12)
     np.testing.assert_allclose(lay3.sigma0[lay3.slice("accel_misalign")], 2e-3, rtol=1e-12)
@@ -115,10 +115,10 @@ def test_level_bias_prior_matches_the_simulated_level_flight_bias():
     sg, sa, mag = _drawn_level_bias_sigma()
     spec = imu_errors.belief(ImuSpec(grade="tactical"), mag)
     cfg = EkfConfig(gyro_gdep_sigma_dph_per_g=mag.gyro_g_sensitivity_dph_per_g)
-    lay15 = build_layout(dataclasses.replace(cfg, states="ins15"), spec)
+    lay15 = layout_of(dataclasses.replace(cfg, states="ins15"), spec)
     np.testing.assert_allclose(lay15.sigma0[lay15.slice("gyro_bias")] / DPH, sg, rtol=0.02)
     np.testing.assert_allclose(lay15.sigma0[lay15.slice("accel_bias")] / MG, sa, rtol=0.02)
-    lay = build_layout(cfg, spec)
+    lay = layout_of(cfg, spec)
     gb, ab = lay.sigma0[lay.slice("gyro_bias")] / DPH, lay.sigma0[lay.slice("accel_bias")] / MG
     np.testing.assert_allclose(gb[:2], sg[:2], rtol=0.02)
     np.testing.assert_allclose(ab[:2], sa[:2], rtol=0.02)
@@ -128,5 +128,5 @@ def test_level_bias_prior_matches_the_simulated_level_flight_bias():
     np.testing.assert_allclose(math.hypot(gb[2], gdep), sg[2], rtol=0.02)
     np.testing.assert_allclose(math.hypot(ab[2], sz), sa[2], rtol=0.02)
     # and the level part is really there: without it x and y are too narrow by > 25 %
-    off = build_layout(dataclasses.replace(cfg, level_bias_prior=False), spec)
+    off = layout_of(dataclasses.replace(cfg, level_bias_prior=False), spec)
     assert np.all(off.sigma0[off.slice("gyro_bias")][:2] / DPH < 0.8 * sg[:2])

@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 
+from ekf_simkit import layout_of
 from slamnav import frames
 from slamnav.ekf import _propagate
 from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.consider import ConsiderNoise, build_consider
-from slamnav.ekf.states import build_layout
 from slamnav.errors import ConfigError
+from slamnav.imu_belief import ekf_belief
 from slamnav.imu_presets import preset
 from slamnav.types import G0_STD
 
@@ -24,7 +25,7 @@ DPH = math.pi / 180.0 / 3600.0
 def test_paper25_considers_exactly_the_unestimated_terms():
     """With consider_states = "" every unestimated term is consider-noise."""
     noise = preset("tactical")
-    lay = build_layout(EkfConfig(consider_states=""), noise)
+    lay = layout_of(EkfConfig(consider_states=""), noise)
     assert lay.n_consider == 0 and lay.n_total == lay.n == 25
     c = lay.consider
     off = ~np.eye(3, dtype=bool)
@@ -46,17 +47,17 @@ def test_default_carries_gyro_misalignment_as_schmidt_states():
     """Default paper25: 25 estimated states + the 6 gyro non-orthogonality terms as consider
     states (prior 0.45 mrad = 3 x 150 ppm), which then leave the consider-noise."""
     noise = preset("tactical")
-    lay = build_layout(EkfConfig(), noise)
+    lay = layout_of(EkfConfig(), noise)
     assert lay.n == 25 and lay.n_noise == 21 and lay.n_consider == 6 and lay.n_total == 31
     # codes 9 type + 3 a + j: type 0, every (a, j) with a != j
     assert sorted(lay.consider_code.tolist()) == [1, 2, 3, 5, 6, 7]
     np.testing.assert_allclose(lay.consider_sigma0, 0.45e-3)
     assert np.all(lay.consider.c_w == 0.0)
-    ref = build_layout(EkfConfig(consider_states=""), noise).consider
+    ref = layout_of(EkfConfig(consider_states=""), noise).consider
     np.testing.assert_array_equal(lay.consider.c_gf, ref.c_gf)
     np.testing.assert_array_equal(lay.consider.c_af, ref.c_af)
     # all three kinds: g-dependent (8 unestimated in paper25) and the 3 unlisted accel ones
-    lay = build_layout(EkfConfig(consider_states="gyro_misalign+gyro_gdep+accel_misalign"), noise)
+    lay = layout_of(EkfConfig(consider_states="gyro_misalign+gyro_gdep+accel_misalign"), noise)
     assert lay.n_consider == 6 + 8 + 3
     assert 9 + 3 * 2 + 2 not in lay.consider_code  # the vertical gyro's axial term is a state
     assert sorted(c for c in lay.consider_code if c >= 18) == [19, 20, 23]
@@ -67,18 +68,18 @@ def test_default_carries_gyro_misalignment_as_schmidt_states():
 
 def test_other_layouts_and_switches():
     noise = preset("tactical")
-    c = build_layout(EkfConfig(states="ins15"), noise).consider
+    c = layout_of(EkfConfig(states="ins15"), noise).consider
     np.testing.assert_allclose(np.diag(c.c_w), 150e-6 ** 2)  # unestimated gyro scale factors
     np.testing.assert_allclose(np.diag(c.c_af), 300e-6 ** 2)
     assert np.all(c.c_af[~np.eye(3, dtype=bool)] == 1e-6)  # all six accel misalignments
-    c = build_layout(EkfConfig(states="paper25a"), noise).consider
+    c = layout_of(EkfConfig(states="paper25a"), noise).consider
     assert np.all(np.diag(c.c_gf) == 0.0) and c.c_gf[0, 1] > 0  # g-dependent triad estimated
     assert c.c_w[2, 2] == 0.0 and c.c_w[0, 0] == pytest.approx(150e-6 ** 2)
     cfg = EkfConfig(states="ins15", gyro_misalign_sigma_mrad=0.0, consider_states="",
                     consider_gyro_gdep=False,
                     consider_accel_misalign=False, consider_scale=False,
                     gyro_aniso_sigma_dph_per_g2=0.0)
-    c = build_consider(cfg, noise, build_layout(cfg, noise).par_index)
+    c = build_consider(cfg, ekf_belief(noise, cfg), layout_of(cfg, noise).par_index)
     assert not (c.c_w.any() or c.c_gf.any() or c.c_ae.any() or c.c_af.any())
     with pytest.raises(ConfigError, match="consider_window_s"):
         EkfConfig(consider_window_s=0.0)
@@ -87,7 +88,7 @@ def test_other_layouts_and_switches():
 def _run(rates, T_each, cons, P, c: ConsiderNoise):
     """Propagate a level, resting platform through constant-rate pieces; return the attitude
     block of P (NED) after each piece. No other noise: qc = 0, no decay."""
-    lay = build_layout(EkfConfig(states="ins15"), preset("tactical"))
+    lay = layout_of(EkfConfig(states="ins15"), preset("tactical"))
     nav = np.concatenate([[math.radians(50.0), 0.1, 100.0], np.zeros(3), [1.0, 0.0, 0.0, 0.0]])
     out = []
     h = 0.005

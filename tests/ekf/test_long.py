@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ekf_simkit import layout_of
 from slamnav import geo
 from slamnav.config import SlamnavConfig
 from slamnav.ekf.estimator import initial_state
 from slamnav.ekf.filter import run_forward
 from slamnav.ekf.inputs import clean_imu
-from slamnav.ekf.states import build_layout
 from slamnav.ins.mechanization import increments_from_rates
 from slamnav.progress import NULL_PROGRESS
 
@@ -30,8 +30,8 @@ def _synthetic(hours):
 
 def _forward(log, cfg):
     t, g, a, _ = clean_imu(log.imu.t, log.imu.gyro, log.imu.accel, cfg.ekf.imu_gap_factor)
-    lay = build_layout(cfg.ekf, log.meta.imu_noise)
-    al = initial_state(t, g, a, log.gnss, log.meta, cfg)
+    lay = layout_of(cfg.ekf, log.meta.imu_noise)
+    al = initial_state(t, g, a, log.gnss, log.meta, cfg.ekf)
     dth, dvel, dt = increments_from_rates(t, g, a)
     return t, run_forward(t, dth, dvel, dt, log.gnss, al, lay, cfg.ekf, log.meta.lever_arm_b, NULL_PROGRESS)
 

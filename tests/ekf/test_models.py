@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from ekf_simkit import layout_of
 from slamnav import frames, geo
 from slamnav.ekf import _propagate
 from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.feedback import apply_correction
 from slamnav.ekf.measurements import gnss_position, gnss_velocity, joseph_update
 from slamnav.ekf.rts import rts_backward
-from slamnav.ekf.states import build_layout
 from slamnav.errors import ConfigError
 from slamnav.imu_presets import preset
 from slamnav.ins import _kernels
@@ -27,7 +27,7 @@ NO_CONSIDER = np.zeros(0, dtype=np.int64)  # kernels called on the estimated sta
                                               ("ins15", 15, 12), ("kfgins21", 21, 18),
                                               ("gyro_bias+accel_bias+accel_scale", 18, 15)])
 def test_layout_sizes(states, n, n_noise):
-    lay = build_layout(EkfConfig(states=states), preset("tactical"))
+    lay = layout_of(EkfConfig(states=states), preset("tactical"))
     assert lay.n == n and lay.n_noise == n_noise
     assert lay.par_index.size == n - 9 and len(set(lay.par_index.tolist())) == n - 9
 
@@ -36,9 +36,9 @@ def test_layout_rejects_unknown_and_overlapping_blocks():
     with pytest.raises(ConfigError):
         EkfConfig(states="bogus")
     with pytest.raises(ConfigError):
-        build_layout(EkfConfig(states="gyro_bias+nope"), preset("tactical"))
+        layout_of(EkfConfig(states="gyro_bias+nope"), preset("tactical"))
     with pytest.raises(ConfigError):
-        build_layout(EkfConfig(states="gyro_scale+gyro_scale_vertical"), preset("tactical"))
+        layout_of(EkfConfig(states="gyro_scale+gyro_scale_vertical"), preset("tactical"))
 
 
 def _state():
@@ -52,7 +52,7 @@ def test_gnss_jacobians_numerical():
     """H against central differences: the "true" state is the nominal corrected by dx
     (closed-loop feedback), its gyro rate the measured one corrected by the updated
     instrument parameters; z(nominal) - z(true) = H dx."""
-    lay = build_layout(EkfConfig(), preset("tactical"))
+    lay = layout_of(EkfConfig(), preset("tactical"))
     lla, v, R = _state()
     arm = np.array([0.8, -0.3, -0.5])
     dt = 0.005
@@ -87,7 +87,7 @@ def test_propagation_kernel_matches_matrix_exponential():
     """One covariance block of the compiled kernel (constant rates over 0.1 s) against
     Phi = expm(F T) with F from the error model's reference functions."""
     cfg = EkfConfig(states="paper25")
-    lay = build_layout(cfg, preset("tactical"))
+    lay = layout_of(cfg, preset("tactical"))
     lla, v, R = np.array([0.9, 0.1, 500.0]), np.array([50.0, 10.0, -1.0]), frames.euler_to_dcm([0.1, 0.05, 1.0])
     w = np.array([0.01, 0.02, 0.1])
     f = R.T @ (-geo.gravity_n(lla[0], lla[2])) + np.array([0.5, 1.0, -0.5])
@@ -213,7 +213,7 @@ def test_rts_closed_loop_equals_batch_least_squares(rng):
 def test_compiled_update_matches_reference_models(rng):
     """The compiled z/H/R and Joseph update agree with the readable reference functions."""
     from slamnav.ekf import _update
-    lay = build_layout(EkfConfig(), preset("tactical"))
+    lay = layout_of(EkfConfig(), preset("tactical"))
     lla, v, R = _state()
     nav = np.concatenate([lla, v, frames.dcm_to_quat(R)])
     arm = np.array([0.8, -0.3, -0.5])

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from ekf_simkit import layout_of
 from slamnav import frames, geo
 from slamnav.ekf import _propagate, _update
 from slamnav.config.ekf import EkfConfig
-from slamnav.ekf.states import build_layout
 from slamnav.imu_presets import preset
 from slamnav.ins import _kernels
 from slamnav.types import G0_STD
@@ -41,7 +41,7 @@ def _spd(rng, n, diag):
 
 
 def test_update_leaves_consider_block_and_feeds_back_only_estimates(rng):
-    lay = build_layout(EkfConfig(consider_states=ALL_KINDS), preset("tactical"))
+    lay = layout_of(EkfConfig(consider_states=ALL_KINDS), preset("tactical"))
     n, N = lay.n, lay.n_total
     nav = _nav()
     P = _spd(rng, N, np.r_[np.ones(9), lay.sigma0[9:] ** 2, lay.consider_sigma0 ** 2])
@@ -63,7 +63,7 @@ def test_update_leaves_consider_block_and_feeds_back_only_estimates(rng):
 def test_no_consider_coupling_equals_plain_filter(rng):
     """Consider states uncorrelated with the estimated ones and without H columns (zero lever
     arm): the estimate and its covariance equal those of the filter without them."""
-    lay = build_layout(EkfConfig(consider_states=ALL_KINDS), preset("tactical"))
+    lay = layout_of(EkfConfig(consider_states=ALL_KINDS), preset("tactical"))
     n, N = lay.n, lay.n_total
     nav = _nav()
     Pxx = _spd(rng, n, np.r_[np.ones(9), lay.sigma0[9:] ** 2])
@@ -132,7 +132,7 @@ def _errors(nav, nav_true):
 def test_consider_columns_of_phi_match_mechanization_differences(kinds):
     """Phi's consider columns over 1 s of manoeuvre (20 covariance blocks) against central
     differences of the mechanization run on IMU data carrying +-eps of each parameter."""
-    lay = build_layout(EkfConfig(consider_states=kinds), preset("tactical"))
+    lay = layout_of(EkfConfig(consider_states=kinds), preset("tactical"))
     n, N = lay.n, lay.n_total
     nav0 = _nav()
     R0 = frames.quat_to_dcm(nav0[6:10])
@@ -179,7 +179,7 @@ def test_consider_columns_of_phi_match_mechanization_differences(kinds):
 def test_consider_columns_of_h_match_central_differences():
     """The lever-arm velocity's consider columns: z with the rate carrying +-eps of each
     parameter (predicted from the corrected rate = true + c s)."""
-    lay = build_layout(EkfConfig(consider_states=ALL_KINDS), preset("tactical"))
+    lay = layout_of(EkfConfig(consider_states=ALL_KINDS), preset("tactical"))
     n, N = lay.n, lay.n_total
     nav = _nav()
     arm = np.array([0.8, -0.3, -0.5])

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from ekf_simkit import layout_of
 from slamnav.config import SlamnavConfig
 from slamnav.config.ekf import EkfConfig
 from slamnav.ekf.estimator import initial_state, make_estimator
-from slamnav.ekf.states import build_layout
 from slamnav.ekf.zupt import zaru_zhr
 from slamnav.frames import quat_mul, quat_to_dcm, rotvec_to_quat
 from slamnav.ins.standstill import StillThresholds, detect_standstills
@@ -57,7 +57,7 @@ def test_idling_engine_standstill_needs_the_gnss_speed():
     assert detect_standstills(imu.t, imu.gyro, imu.accel, log.meta.imu_noise, None) == ()
     found = detect_standstills(imu.t, imu.gyro, imu.accel, log.meta.imu_noise, log.gnss)
     assert len(found) == 2 and found[0].t_start == 0.0 and found[0].t_end > 59.0
-    al = initial_state(imu.t, imu.gyro, imu.accel, log.gnss, log.meta, SlamnavConfig())
+    al = initial_state(imu.t, imu.gyro, imu.accel, log.gnss, log.meta, EkfConfig())
     assert abs(al.gyro_bias.b_g[2] - bg[2]) < 0.1 * abs(bg[2])
 
 
@@ -67,7 +67,7 @@ def test_alignment_finds_the_600_dph_bias_before_the_vehicle_moves(car):
     ev = res.diagnostics.events[0][1]
     assert "gyro bias from the static mean" in ev
     # the alignment's own estimate, from the first align_static_s = 5 s
-    al = initial_state(log.imu.t, log.imu.gyro, log.imu.accel, log.gnss, log.meta, SlamnavConfig())
+    al = initial_state(log.imu.t, log.imu.gyro, log.imu.accel, log.gnss, log.meta, EkfConfig())
     assert al.static_span == (0.0, pytest.approx(5.0, abs=0.02))
     sig = np.sqrt(np.diag(al.gyro_bias.cov))
     assert abs(al.gyro_bias.b_g[2] - bg[2]) < min(0.1 * abs(bg[2]), 4 * sig[2])
@@ -116,7 +116,7 @@ def _zaru_z(nav_q, par, w_raw, lat, layout):
 
 
 def test_zaru_jacobian_matches_numerical_differentiation():
-    layout = build_layout(EkfConfig(), car_log(duration_s=2.0)[0].meta.imu_noise)
+    layout = layout_of(EkfConfig(), car_log(duration_s=2.0)[0].meta.imu_noise)
     rng = np.random.default_rng(5)
     lat = 0.8
     q = quat_mul(rotvec_to_quat(np.array([0.05, -0.03, 1.1])), np.array([1.0, 0, 0, 0]))

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from slamnav.graph.imu import make_params
-from slamnav.graph.problem import graph_bias_noise
+from slamnav.config.graph import GraphConfig
+from slamnav.imu_belief import graph_belief
 from slamnav.imu_presets import preset
 
 DPH = math.pi / 180.0 / 3600.0
@@ -21,9 +22,11 @@ def test_graph_bias_random_walk_uses_the_total_sigma():
                                 gyro_bias_turn_on_sigma=1.0 * DPH,
                                 accel_bias_sigma=0.05e-3 * 9.80665,
                                 accel_bias_turn_on_sigma=1.0e-3 * 9.80665)
-    g = graph_bias_noise(split)
+    g = graph_belief(split, GraphConfig())
     tot_g = math.sqrt(1.0 ** 2 + 0.35 ** 2) * DPH
-    assert g.gyro_bias_total_sigma == pytest.approx(tot_g, rel=1e-14)
+    assert g.gyro_bias_sigma == pytest.approx(tot_g, rel=1e-14)
+    assert g.gyro_bias_prior_sigma == pytest.approx(tot_g, rel=1e-14)
+    assert g.gyro_bias_turn_on_sigma == 0.0
     p = make_params(g, np.array([0.0, 0.0, 9.8]), np.zeros(3), 1e-7)
     # first-order Gauss-Markov density of the total sigma: 2 sigma^2 / tau
     np.testing.assert_allclose(np.diag(p.getBiasOmegaCovariance()), 2 * tot_g ** 2 / 3600.0,
@@ -31,6 +34,6 @@ def test_graph_bias_random_walk_uses_the_total_sigma():
     tot_a = math.sqrt(1.0 ** 2 + 0.05 ** 2) * 1e-3 * 9.80665
     np.testing.assert_allclose(np.diag(p.getBiasAccCovariance()), 2 * tot_a ** 2 / 3600.0,
                                rtol=1e-12)
-    # a spec without a turn-on part is used as it is
+    # a spec without a turn-on part keeps its in-run sigma
     old = preset("tactical")
-    assert graph_bias_noise(old) is old
+    assert graph_belief(old, GraphConfig()).gyro_bias_sigma == old.gyro_bias_sigma

@@ -7,6 +7,8 @@ import pytest
 
 from graph_numdiff import check_factor
 from slamnav import frames, geo
+from slamnav.config.graph import GraphConfig
+from slamnav.imu_belief import graph_belief
 from slamnav.graph import factors as fb
 from slamnav.graph.imu import bias_to_gtsam, imu_factor, make_params, preintegrate
 from slamnav.graph.keys import B, L, V, X
@@ -90,7 +92,8 @@ def test_kernel_weight_and_loss_match_gtsam(kernel):
 def test_combined_imu_factor_with_earth_model_jacobians():
     fr = TangentFrame(np.array([0.8, 0.15, 300.0]))
     rng = np.random.default_rng(5)
-    p = make_params(preset("tactical"), fr.gravity_n0(np.array([1000.0, 2000.0, -50.0])),
+    p = make_params(graph_belief(preset("tactical"), GraphConfig()),
+                    fr.gravity_n0(np.array([1000.0, 2000.0, -50.0])),
                     fr.omega_ie_n0, 1e-3)
     n = 25
     pim = preintegrate(p, bias_to_gtsam(np.zeros(3), np.zeros(3)),

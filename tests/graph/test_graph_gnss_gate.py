@@ -7,6 +7,8 @@ import pytest
 from scipy.stats import chi2
 
 from slamnav import frames
+from slamnav.config.graph import GraphConfig
+from slamnav.imu_belief import graph_belief
 from slamnav.graph.gnss_gate import (GnssGate, antenna_jacobians, gate_d2, predicted_antenna,
                                      predicted_cov)
 from slamnav.graph.imu import bias_to_gtsam, make_params, preintegrate
@@ -16,7 +18,8 @@ ARM = np.array([0.4, -0.2, -0.3])
 
 
 def _pim(rng, omega_ie=np.zeros(3)):
-    params = make_params(preset("consumer-mems"), np.array([0.0, 0.0, 9.8]), omega_ie, 1e-3)
+    params = make_params(graph_belief(preset("consumer-mems"), GraphConfig()),
+                         np.array([0.0, 0.0, 9.8]), omega_ie, 1e-3)
     n = 25
     accel = np.array([1.5, -0.5, -9.8]) + rng.normal(0, 0.3, (n, 3))
     gyro = np.array([0.1, -0.2, 0.5]) + rng.normal(0, 0.05, (n, 3))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from graph_simkit import simulate
+from slamnav.imu_belief import misalign_sigma
 from slamnav.config import default_config
 from slamnav.errors import ConfigError
 from slamnav.graph import problem as pr
@@ -97,13 +98,13 @@ def test_factor_covariance_widens_after_a_rate_step():
 def test_config_rejects_non_finite_misalignment():
     with pytest.raises(ConfigError):
         GraphConfig(unmodelled_gyro_misalign_mrad=float("nan"))
-    assert pr.misalign_sigma(None, 150e-6) == pytest.approx(450e-6)
-    assert pr.misalign_sigma(None, 5000e-6) == pytest.approx(0.5e-3)
-    assert pr.misalign_sigma(0.2, 5000e-6) == pytest.approx(0.2e-3)
+    assert misalign_sigma(None, 150e-6) == pytest.approx(450e-6)
+    assert misalign_sigma(None, 5000e-6) == pytest.approx(0.5e-3)
+    assert misalign_sigma(0.2, 5000e-6) == pytest.approx(0.2e-3)
 
 
 def test_misalignment_sigma_from_the_noise_spec_when_it_knows_one():
     """The spec's misalignment sigma wins over the scale-factor rule; the config over both."""
-    assert pr.misalign_sigma(None, 150e-6, 0.7e-3) == pytest.approx(0.7e-3)
-    assert pr.misalign_sigma(0.2, 150e-6, 0.7e-3) == pytest.approx(0.2e-3)
-    assert pr.misalign_sigma(None, 150e-6, float("nan")) == pytest.approx(450e-6)
+    assert misalign_sigma(None, 150e-6, 0.7e-3) == pytest.approx(0.7e-3)
+    assert misalign_sigma(0.2, 150e-6, 0.7e-3) == pytest.approx(0.2e-3)
+    assert misalign_sigma(None, 150e-6, float("nan")) == pytest.approx(450e-6)
