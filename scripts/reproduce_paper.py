@@ -42,12 +42,10 @@ from slamnav import frames, geo
 from slamnav.config import SlamnavConfig
 from slamnav.config.ekf import EkfConfig
 from slamnav.configtools import parse_overrides
-from slamnav.ekf.estimator import initial_state
-from slamnav.ekf.filter import run_forward
-from slamnav.ekf.inputs import clean_imu
-from slamnav.ekf.states import build_layout
-from slamnav.ins.mechanization import ImuErrorParams, NavState, increments_from_rates, mechanize
-from slamnav.progress import NULL_PROGRESS
+from slamnav.ekf.estimator import forward_filter
+from slamnav.eval.outage_drift import (AIDED, UNAIDED, ensemble_drifts, free_inertial, noise_free,
+                                       outage_drifts, outage_samples, params_at, rms_ratio)
+from slamnav.ins.mechanization import NavState
 from slamnav.sim.ablation import legacy_belief, with_imu_errors
 from slamnav.units import RATIO_TO_PPM, RPS_TO_DPH
 
@@ -71,30 +69,6 @@ def first_time_staying(t, ok, t_end):
     return float(t[k]) if k < sel.sum() else math.nan
 
 
-def free_inertial(log, k0, k1, par, method, nav0: NavState, imu=None):
-    """Free-inertial navigation over samples k0..k1 of ``imu`` (default the log's own) with the
-    instrument errors ``par`` removed, and its errors against the log's truth."""
-    tr = log.truth
-    imu = log.imu if imu is None else imu
-    t = imu.t[k0:k1 + 1]
-    dth, dvel, dt = increments_from_rates(t, imu.gyro[k0:k1 + 1], imu.accel[k0:k1 + 1], method)
-    out = mechanize(nav0, dth, dvel, dt, ImuErrorParams.from_vector(par))
-    dp = geo.lla_diff_to_ned(out[:, 0:3], tr.lla[k0:k1 + 1])
-    dv = out[:, 3:6] - tr.vel_n[k0:k1 + 1]
-    da = frames.attitude_error_n(frames.quat_to_dcm(out[:, 6:10]), tr.R_nb[k0:k1 + 1])
-    return dp, dv, da
-
-
-UNAIDED = "unaided (raw instrument errors)"
-AIDED = "aided (estimates from the GNSS session)"
-
-
-def noise_free(sc):
-    """The scenario with the IMU's white noise (ARW, VRW) switched off: the same seed then gives
-    the same flight, the same drawn instrument errors and in-run bias, the same GNSS."""
-    return with_imu_errors(sc, {"gyro_arw_deg_per_sqrt_h": 0.0, "accel_vrw_mps_per_sqrt_h": 0.0})
-
-
 def arw_drift_rms(sc, T):
     """RMS horizontal position error the gyro's angle random walk alone causes over T s of free
     inertial flight (tilt random walk ARW W(t), position g ARW int int W: variance
@@ -102,60 +76,6 @@ def arw_drift_rms(sc, T):
     from slamnav.sim import imu_errors
     arw = imu_errors.magnitudes(sc.imu).gyro_arw_deg_per_sqrt_h * math.pi / 180.0 / 60.0
     return math.sqrt(2.0) * 9.81 * arw * T ** 2.5 / math.sqrt(20.0)
-
-
-def outage_drifts(log, t, fwd, cfg, k200, k260, imu=None) -> dict:
-    """Free-inertial drift over the outage (horizontal position, vertical position, horizontal
-    velocity at its end), from the filter's state and from the true state at 200 s, with the raw
-    and with the estimated instrument errors: {start: {UNAIDED: (3,), AIDED: (3,)}}. ``imu``:
-    the IMU data to navigate on (default the log's; the noise-free twin for the systematic
-    part)."""
-    tr = log.truth
-    nav = fwd.nav
-    ks = np.searchsorted(fwd.par_k, np.arange(t.size), side="right") - 1
-    par200 = fwd.par_hist[ks[k200]]
-    starts = (("filter@200s", NavState.from_vector(nav[k200])),
-              ("truth@200s", NavState(tr.lla[k200], tr.vel_n[k200], tr.q_nb[k200])))
-    out = {}
-    for sname, nav0 in starts:
-        out[sname] = {}
-        for label, par in ((UNAIDED, np.zeros(18)), (AIDED, par200)):
-            p, v, _th = free_inertial(log, k200, k260, par, cfg.ekf.rate_integration, nav0, imu)
-            out[sname][label] = np.array([np.hypot(p[-1, 0], p[-1, 1]), abs(p[-1, 2]),
-                                          np.hypot(v[-1, 0], v[-1, 1])])
-    return out
-
-
-def ensemble_drifts(sc, cfg, seeds, twin: bool = True):
-    """The outage drifts of :func:`outage_drifts` for each seed: ``({(IMU data, start):
-    [(unaided (3,), aided (3,)), ...]}, [predicted horizontal variance at the outage end])``;
-    ``twin`` adds the noise-free twin's rows."""
-    from slamnav.sim import simulate
-    rows = {}
-    pred = []
-    sc0 = noise_free(sc)
-    for seed in seeds:
-        log = simulate(sc, seed=seed)
-        t, fwd, _layout, _align = run_filter(log, cfg)
-        k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
-        k260 = int(np.searchsorted(t, T_OUT1))
-        kinds = [("recorded IMU", None)]
-        if twin:
-            kinds.append(("noise-free twin", simulate(sc0, seed=seed).imu))
-        for kind, imu in kinds:
-            for sname, drift in outage_drifts(log, t, fwd, cfg, k200, k260, imu).items():
-                rows.setdefault((kind, sname), []).append((drift[UNAIDED], drift[AIDED]))
-        e = int(np.searchsorted(t[fwd.ep_k], T_OUT1))  # first fix after the outage
-        pred.append(fwd.P_minus[e][0, 0] + fwd.P_minus[e][1, 1])
-    return rows, pred
-
-
-def rms_ratio(pairs) -> np.ndarray:
-    """Ratio of the RMS over the flights, unaided / aided, of (horizontal position, vertical
-    position, horizontal velocity)."""
-    un = np.array([a for a, _ in pairs])
-    ai = np.array([b for _, b in pairs])
-    return np.sqrt(np.mean(un ** 2, 0)) / np.sqrt(np.mean(ai ** 2, 0))
 
 
 def drift_attribution(sc, cfg, seeds) -> None:
@@ -169,10 +89,8 @@ def drift_attribution(sc, cfg, seeds) -> None:
         log = simulate(sc, seed=seed)
         t, fwd, _layout, _align = run_filter(log, cfg)
         tr = log.truth
-        k200 = int(np.searchsorted(t, T_OUT0, side="right")) - 1
-        k260 = int(np.searchsorted(t, T_OUT1))
-        ks = np.searchsorted(fwd.par_k, np.arange(t.size), side="right") - 1
-        par, nav = fwd.par_hist[ks[k200]], fwd.nav[k200]
+        k200, k260 = outage_samples(t, (T_OUT0, T_OUT1))
+        par, nav = params_at(fwd, t, k200), fwd.nav[k200]
         q_f = nav[6:10]
         e_f, e_t = frames.quat_to_euler(q_f), frames.quat_to_euler(tr.q_nb[k200])
         q_yaw = frames.euler_to_quat(np.array([e_f[0], e_f[1], e_t[2]]))
@@ -199,7 +117,7 @@ def ensemble(args, sc, cfg) -> None:
     Twice: on the recorded IMU data (all errors, white noise included), and on its noise-free
     twin (the same drawn instrument errors without ARW/VRW: the systematic part alone, which is
     what GNSS calibration can reduce; the white noise's drift is the same aided or not)."""
-    rows, pred = ensemble_drifts(sc, cfg, range(args.seed, args.seed + args.seeds))
+    rows, pred = ensemble_drifts(sc, cfg, range(args.seed, args.seed + args.seeds), (T_OUT0, T_OUT1))
     print(f"3. Systematic INS errors over {args.seeds} flights (seeds {args.seed}-"
           f"{args.seed + args.seeds - 1}): free-inertial drift over the 60 s outage "
           f"({T_OUT0:.0f}-{T_OUT1:.0f} s; 'filter@200s' = the filter's state at its start)")
@@ -247,14 +165,9 @@ def sensitivity_scenario(sc, args):
 
 
 def run_filter(log, cfg):
-    seen = log.without_truth()
-    t, g, a, _ = clean_imu(seen.imu.t, seen.imu.gyro, seen.imu.accel, cfg.ekf.imu_gap_factor)
-    layout = build_layout(cfg.ekf, seen.meta.imu_noise)
-    align = initial_state(t, g, a, seen.gnss, seen.meta, cfg)
-    dth, dvel, dt = increments_from_rates(t, g, a, cfg.ekf.rate_integration)
-    fwd = run_forward(t, dth, dvel, dt, seen.gnss, align, layout, cfg.ekf, seen.meta.lever_arm_b,
-                      NULL_PROGRESS)
-    return t, fwd, layout, align
+    """The forward filter of ``slamnav run -e ekf`` on the log without its truth."""
+    inp, fwd = forward_filter(log.without_truth(), cfg)
+    return inp.t, fwd, inp.layout, inp.align
 
 
 def main() -> None:

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
+from .file_guards import MAX_CONFIG_BYTES, read_regular_bytes
 
 
 #: no number in a configuration, scenario or manifest means more than this (1e308 is a typo that
@@ -137,7 +138,6 @@ def to_dict(obj, *, keep_none: bool = False) -> dict:
 
 def read_text(path: str | Path) -> str:
     """The text of a configuration/scenario file; a missing or unreadable file is a ConfigError."""
-    from .io.inputs import MAX_CONFIG_BYTES, read_regular_bytes
     p = Path(path)
     raw = read_regular_bytes(p, MAX_CONFIG_BYTES, lambda msg, q: ConfigError(msg, source=q))
     try:

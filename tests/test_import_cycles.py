@@ -23,10 +23,7 @@ ROOT = Path(slamnav.__file__).parent
 #: estimators; the evaluation and the recording below the pipeline). Remove an entry when its
 #: cycle is gone: the test also fails on a known cycle that no longer exists.
 KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset()
-KNOWN_UNIT_CYCLES: frozenset[frozenset[str]] = frozenset({
-    # issue 18: configtools reads through io.inputs; io.manifest parses with configtools
-    frozenset({"slamnav.configtools", "slamnav.io"}),
-})
+KNOWN_UNIT_CYCLES: frozenset[frozenset[str]] = frozenset()
 
 
 def _modules() -> dict[str, Path]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from ..ins.standstill import StillThresholds, detect_standstills
 from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, per_sample_sigmas, warning_text
 from ..progress import NULL_PROGRESS, Progress
-from ..types import FlightLog, Trajectory
+from ..types import FlightLog, GnssFixes, Trajectory
 from .aircraft_setup import aircraft_aids, aircraft_layout
 from .filter import ForwardResult, run_forward
 from .inputs import clean_gnss, clean_imu
@@ -57,41 +58,13 @@ class EkfEstimator:
     def run(self, log_: FlightLog, config: SlamnavConfig, progress: Progress = NULL_PROGRESS) -> RunResult:
         cfg = config.ekf
         wall0 = time.perf_counter()
-        t, gyro, accel, counters = clean_imu(log_.imu.t, log_.imu.gyro, log_.imu.accel,
-                                             cfg.imu_gap_factor)
-        if t.size < 3:
-            raise EstimatorError(f"only {t.size} usable IMU samples")
-        gnss, n_bad = clean_gnss(log_.gnss)
-        counters["gnss_nonfinite_dropped"] = n_bad
-        meta = log_.meta
-        layout = aircraft_layout(build_layout(cfg, ekf_belief(meta.imu_noise, cfg)), log_,
-                                 config.aircraft)
-        stills = detect_standstills(t, gyro, accel, meta.imu_noise, gnss, StillThresholds(
-            gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
-            max_speed_mps=cfg.standstill_max_speed_mps))
-        align = initial_state(t, gyro, accel, gnss, meta, cfg, stills)
-        dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
-        sat = detect_saturation(gyro, accel, ImuRange.from_extra(meta.extra))
-        jumps = time_tag_jumps(gnss)
-        warnings = [w for w in (warning_text(sat, t) if sat.count else None,
-                                time_tag_warning(jumps)) if w]
-        for w in warnings:
-            log.warning("%s", w)
-        zs = (StandstillUpdater(t, dth, dvel, dt, stills, align.k0, align.static_span, cfg, layout)
-              if cfg.standstill_updates else None)
-        vehicle = VehicleSpec.from_extra(meta.extra)
-        nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
-               if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
-        aids = tuple(a for a in (zs, nhc) if a is not None)
-        air = aircraft_aids(log_, t, align, config.aircraft, layout)
-        aids += air
-        fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
-                          aids, per_sample_sigmas(sat, dt) if sat.count else None)
+        inp, fwd = forward_filter(log_, config, progress)
+        t, align, layout, air, counters = inp.t, inp.align, inp.layout, inp.air, inp.counters
+        stills, warnings = inp.stills, inp.warnings
         counters.update(fwd.counters)
         counters.update({f"{nm}_{c}": counters.get(f"{nm}_{c}", 0) for a in air
                          for nm in a.names for c in ("used", "rejected")})
-        counters["imu_saturated_samples"] = sat.count
-        counters["gnss_time_jumps"] = int(jumps.t.size)
+        counters.update(inp.checks)
         events = [(float(t[align.k0]), f"initialised: {align.method}")] + fwd.events
         traj_f = _trajectory(t, fwd, layout, cfg, label=f"{self.name}-forward" if self.smooth else self.name)
         extra = {}
@@ -117,6 +90,71 @@ class EkfEstimator:
         note = (f"IMU rate ({values['imu_rate_hz']:.1f} Hz) from the alignment epoch t="
                 f"{t[align.k0]:.3f} s; sigmas per covariance step ({cfg.cov_rate_hz:g} Hz)")
         return RunResult(self.name, traj, None, extra, diag, note)
+
+
+@dataclass(frozen=True, eq=False)
+class FilterInputs:
+    """What the forward filter runs on, prepared from a log and the configuration."""
+
+    t: np.ndarray  #: (n,) IMU stamps after cleaning, s
+    dth: np.ndarray  #: (n-1, 3) angle increments, rad
+    dvel: np.ndarray  #: (n-1, 3) velocity increments, m/s
+    dt: np.ndarray  #: (n-1,) s
+    gnss: GnssFixes  #: the usable fixes
+    align: Alignment
+    layout: StateLayout
+    aids: tuple  #: the extra updaters (standstill, car constraint, aircraft sensors)
+    air: tuple  #: the aircraft-sensor aids among them
+    stills: tuple  #: the detected standstills
+    sample_sigmas: np.ndarray | None  #: per-sample sigmas of saturated samples
+    counters: dict  #: of the cleaning
+    warnings: list
+    checks: dict  #: counters of the saturation and GNSS time-tag checks
+
+
+def prepare_inputs(log_: FlightLog, config: SlamnavConfig) -> FilterInputs:
+    """Clean the streams, resolve the IMU belief and the state layout, detect standstills,
+    align, integrate the increments, check saturation / GNSS time tags and build the aids."""
+    cfg = config.ekf
+    t, gyro, accel, counters = clean_imu(log_.imu.t, log_.imu.gyro, log_.imu.accel,
+                                         cfg.imu_gap_factor)
+    if t.size < 3:
+        raise EstimatorError(f"only {t.size} usable IMU samples")
+    gnss, n_bad = clean_gnss(log_.gnss)
+    counters["gnss_nonfinite_dropped"] = n_bad
+    meta = log_.meta
+    layout = aircraft_layout(build_layout(cfg, ekf_belief(meta.imu_noise, cfg)), log_,
+                             config.aircraft)
+    stills = detect_standstills(t, gyro, accel, meta.imu_noise, gnss, StillThresholds(
+        gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
+        max_speed_mps=cfg.standstill_max_speed_mps))
+    align = initial_state(t, gyro, accel, gnss, meta, cfg, stills)
+    dth, dvel, dt = increments_from_rates(t, gyro, accel, cfg.rate_integration)
+    sat = detect_saturation(gyro, accel, ImuRange.from_extra(meta.extra))
+    jumps = time_tag_jumps(gnss)
+    warnings = [w for w in (warning_text(sat, t) if sat.count else None,
+                            time_tag_warning(jumps)) if w]
+    for w in warnings:
+        log.warning("%s", w)
+    zs = (StandstillUpdater(t, dth, dvel, dt, stills, align.k0, align.static_span, cfg, layout)
+          if cfg.standstill_updates else None)
+    vehicle = VehicleSpec.from_extra(meta.extra)
+    nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
+           if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
+    air = aircraft_aids(log_, t, align, config.aircraft, layout)
+    aids = tuple(a for a in (zs, nhc) if a is not None) + air
+    return FilterInputs(t, dth, dvel, dt, gnss, align, layout, aids, air, stills,
+                        per_sample_sigmas(sat, dt) if sat.count else None, counters, warnings,
+                        {"imu_saturated_samples": sat.count, "gnss_time_jumps": int(jumps.t.size)})
+
+
+def forward_filter(log_: FlightLog, config: SlamnavConfig,
+                   progress: Progress = NULL_PROGRESS) -> tuple[FilterInputs, ForwardResult]:
+    """The forward filter over a log (without truth) as ``ekf`` runs it: its inputs and result."""
+    inp = prepare_inputs(log_, config)
+    fwd = run_forward(inp.t, inp.dth, inp.dvel, inp.dt, inp.gnss, inp.align, inp.layout,
+                      config.ekf, log_.meta.lever_arm_b, progress, inp.aids, inp.sample_sigmas)
+    return inp, fwd
 
 
 def initial_state(t, gyro, accel, gnss, meta, cfg: EkfConfig,

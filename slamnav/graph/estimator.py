@@ -15,6 +15,7 @@ import gtsam
 import numpy as np
 
 from ..config import SlamnavConfig
+from ..config.graph import GraphConfig
 from ..errors import UnknownEstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
 from ..progress import Progress
@@ -36,10 +37,10 @@ NAMES = ("batch", "isam2", "fixed-lag")
 _OUTLIER_PASSES = 4
 
 
-def _landmarks(log: FlightLog, config: SlamnavConfig):
-    if not (config.graph.use_landmarks and log.landmarks):
+def _landmarks(log: FlightLog, cfg: GraphConfig):
+    if not (cfg.use_landmarks and log.landmarks):
         return None
-    return LandmarkBuilder(log.landmarks, config.graph)
+    return LandmarkBuilder(log.landmarks, cfg)
 
 
 def batch_landmarks(prob, lmb: LandmarkBuilder | None) -> tuple[gtsam.Values, list]:
@@ -97,7 +98,7 @@ class BatchEstimator:
         as_given = log
         if self.gnss_shift_s:
             log = log.replace(gnss=retag(log.gnss, np.asarray(self.gnss_shift_s)))
-        lmb = _landmarks(log, config)
+        lmb = _landmarks(log, cfg)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             breaks = tuple(log.gnss.t[list(self.latency_breaks)]) if self.latency_breaks else ()
             prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,

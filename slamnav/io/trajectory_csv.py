@@ -21,7 +21,7 @@ from ..frames import euler_to_quat, wrap_pi
 from ..types import Trajectory
 from ..units import MPS2_TO_MG, RAD_TO_DEG, RPS_TO_DPH
 from .csv_table import read_float_table, write_csv_table
-from .inputs import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
+from ..file_guards import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
                 "yaw_deg")

@@ -3,37 +3,22 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from ekf_simkit import layout_of
 from slamnav import geo
 from slamnav.config import SlamnavConfig
-from slamnav.ekf.estimator import initial_state
-from slamnav.ekf.filter import run_forward
-from slamnav.ekf.inputs import clean_imu
-from slamnav.ins.mechanization import increments_from_rates
-from slamnav.progress import NULL_PROGRESS
-
-BENCH = Path(__file__).resolve().parents[2] / "scripts" / "bench_ekf.py"
+from slamnav.ekf.estimator import forward_filter
+from slamnav.sim.straight_flight import straight_flight_log
 
 
 def _synthetic(hours):
-    spec = importlib.util.spec_from_file_location("bench_ekf", BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.synthetic_log(hours)
+    return straight_flight_log(hours)
 
 
 def _forward(log, cfg):
-    t, g, a, _ = clean_imu(log.imu.t, log.imu.gyro, log.imu.accel, cfg.ekf.imu_gap_factor)
-    lay = layout_of(cfg.ekf, log.meta.imu_noise)
-    al = initial_state(t, g, a, log.gnss, log.meta, cfg.ekf)
-    dth, dvel, dt = increments_from_rates(t, g, a)
-    return t, run_forward(t, dth, dvel, dt, log.gnss, al, lay, cfg.ekf, log.meta.lever_arm_b, NULL_PROGRESS)
+    inp, fwd = forward_filter(log, cfg)
+    return inp.t, fwd
 
 
 def _check_spd(fwd):

@@ -1,5 +1,6 @@
 """The paper's conclusion, reduced: "coupling with GNSS reduces the systematic INS errors about
-tenfold, given >= 150 s of continuous GNSS". scripts/reproduce_paper.py section 3 over six
+tenfold, given >= 150 s of continuous GNSS". scripts/reproduce_paper.py section 3
+(slamnav.eval.outage_drift) over six
 flights (seeds 1-6): free inertial over paper_uav's 60 s outage from the filter's state at
 200 s, with the raw instrument errors against the filter's estimates.
 
@@ -10,23 +11,18 @@ the paper's tenfold, the horizontal ones against the half of it they reach, as a
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
 
 
 @pytest.fixture(scope="module")
 def ratios():
-    import reproduce_paper as rp
+    from slamnav.eval import outage_drift as od
     from slamnav.config import SlamnavConfig
     from slamnav.config.ekf import EkfConfig
     from slamnav.sim import load_scenario, scenario_path
     sc = load_scenario(scenario_path("paper_uav"))
-    rows, pred = rp.ensemble_drifts(sc, SlamnavConfig(ekf=EkfConfig()), range(1, 7), twin=False)
-    return rp.rms_ratio(rows[("recorded IMU", "filter@200s")]), rows, pred
+    rows, pred = od.ensemble_drifts(sc, SlamnavConfig(ekf=EkfConfig()), range(1, 7), twin=False)
+    return od.rms_ratio(rows[("recorded IMU", "filter@200s")]), rows, pred
 
 
 def test_vertical_systematic_error_reduced_tenfold(ratios):

@@ -6,7 +6,7 @@ import os
 import pytest
 
 from slamnav.errors import ConfigError, LogFormatError
-from slamnav.io.inputs import check_regular_file, log_format_error, read_regular_bytes
+from slamnav.file_guards import check_regular_file, log_format_error, read_regular_bytes
 from slamnav.io.manifest import load_manifest
 from slamnav.io.readers.euroc import read_euroc_imu
 from slamnav.io.readers.rtklib import read_rtklib_pos

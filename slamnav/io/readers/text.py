@@ -16,7 +16,7 @@ from typing import Callable, Iterator, TypeVar
 import numpy as np
 
 from ...errors import LogFormatError
-from ..inputs import MAX_TEXT_LOG_BYTES, log_format_error, read_regular_bytes
+from ...file_guards import MAX_TEXT_LOG_BYTES, log_format_error, read_regular_bytes
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")

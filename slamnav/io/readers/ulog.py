@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import LogFormatError
-from ..inputs import MAX_BINARY_LOG_BYTES, check_regular_file, log_format_error
+from ...file_guards import MAX_BINARY_LOG_BYTES, check_regular_file, log_format_error
 from .gpstime import gps_minus_utc
 from .streams import (CLOCK_GPST, GnssStream, ImuStream, ReadOptions, check_gnss_units,
                       check_imu_units, monotonic)

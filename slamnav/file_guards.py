@@ -12,7 +12,7 @@ import stat
 from pathlib import Path
 from typing import Callable
 
-from ..errors import LogFormatError, SlamnavError
+from .errors import LogFormatError, SlamnavError
 
 #: largest text log read into memory (bytes): 2 GiB, far above any IMU/GNSS text log
 MAX_TEXT_LOG_BYTES = 2 * 1024**3
