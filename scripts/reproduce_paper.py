@@ -166,7 +166,7 @@ def sensitivity_scenario(sc, args):
 
 def run_filter(log, cfg):
     """The forward filter of ``slamnav run -e ekf`` on the log without its truth."""
-    inp, fwd = forward_filter(log.without_truth(), cfg)
+    inp, fwd = forward_filter(log.without_truth(), cfg.ekf, cfg.aircraft)
     return inp.t, fwd, inp.layout, inp.align
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import geo
 from ..config import SlamnavConfig
+from ..config.aircraft import AircraftConfig
 from ..config.ekf import EkfConfig
 from ..errors import ConfigError, EstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
@@ -58,7 +59,7 @@ class EkfEstimator:
     def run(self, log_: FlightLog, config: SlamnavConfig, progress: Progress = NULL_PROGRESS) -> RunResult:
         cfg = config.ekf
         wall0 = time.perf_counter()
-        inp, fwd = forward_filter(log_, config, progress)
+        inp, fwd = forward_filter(log_, cfg, config.aircraft, progress)
         t, align, layout, air, counters = inp.t, inp.align, inp.layout, inp.air, inp.counters
         stills, warnings = inp.stills, inp.warnings
         counters.update(fwd.counters)
@@ -112,10 +113,10 @@ class FilterInputs:
     checks: dict  #: counters of the saturation and GNSS time-tag checks
 
 
-def prepare_inputs(log_: FlightLog, config: SlamnavConfig) -> FilterInputs:
+def prepare_inputs(log_: FlightLog, cfg: EkfConfig, aircraft: AircraftConfig) -> FilterInputs:
     """Clean the streams, resolve the IMU belief and the state layout, detect standstills,
-    align, integrate the increments, check saturation / GNSS time tags and build the aids."""
-    cfg = config.ekf
+    align, integrate the increments, check saturation / GNSS time tags and build the aids
+    (``[ekf]`` and, for the aircraft sensors, ``[aircraft]``)."""
     t, gyro, accel, counters = clean_imu(log_.imu.t, log_.imu.gyro, log_.imu.accel,
                                          cfg.imu_gap_factor)
     if t.size < 3:
@@ -123,8 +124,7 @@ def prepare_inputs(log_: FlightLog, config: SlamnavConfig) -> FilterInputs:
     gnss, n_bad = clean_gnss(log_.gnss)
     counters["gnss_nonfinite_dropped"] = n_bad
     meta = log_.meta
-    layout = aircraft_layout(build_layout(cfg, ekf_belief(meta.imu_noise, cfg)), log_,
-                             config.aircraft)
+    layout = aircraft_layout(build_layout(cfg, ekf_belief(meta.imu_noise, cfg)), log_, aircraft)
     stills = detect_standstills(t, gyro, accel, meta.imu_noise, gnss, StillThresholds(
         gyro_factor=cfg.standstill_gyro_factor, accel_factor=cfg.standstill_accel_factor,
         max_speed_mps=cfg.standstill_max_speed_mps))
@@ -141,19 +141,19 @@ def prepare_inputs(log_: FlightLog, config: SlamnavConfig) -> FilterInputs:
     vehicle = VehicleSpec.from_extra(meta.extra)
     nhc = (NhcUpdater(t, align.k0, stills, vehicle, cfg, layout)
            if cfg.nhc and vehicle is not None and vehicle.kind == "car" else None)
-    air = aircraft_aids(log_, t, align, config.aircraft, layout)
+    air = aircraft_aids(log_, t, align, aircraft, layout)
     aids = tuple(a for a in (zs, nhc) if a is not None) + air
     return FilterInputs(t, dth, dvel, dt, gnss, align, layout, aids, air, stills,
                         per_sample_sigmas(sat, dt) if sat.count else None, counters, warnings,
                         {"imu_saturated_samples": sat.count, "gnss_time_jumps": int(jumps.t.size)})
 
 
-def forward_filter(log_: FlightLog, config: SlamnavConfig,
+def forward_filter(log_: FlightLog, cfg: EkfConfig, aircraft: AircraftConfig,
                    progress: Progress = NULL_PROGRESS) -> tuple[FilterInputs, ForwardResult]:
     """The forward filter over a log (without truth) as ``ekf`` runs it: its inputs and result."""
-    inp = prepare_inputs(log_, config)
+    inp = prepare_inputs(log_, cfg, aircraft)
     fwd = run_forward(inp.t, inp.dth, inp.dvel, inp.dt, inp.gnss, inp.align, inp.layout,
-                      config.ekf, log_.meta.lever_arm_b, progress, inp.aids, inp.sample_sigmas)
+                      cfg, log_.meta.lever_arm_b, progress, inp.aids, inp.sample_sigmas)
     return inp, fwd
 
 

@@ -85,7 +85,7 @@ def ensemble_drifts(sc, cfg: SlamnavConfig, seeds, outage_s: tuple[float, float]
     sc0 = noise_free(sc)
     for seed in seeds:
         log = simulate(sc, seed=seed)
-        inp, fwd = forward_filter(log.without_truth(), cfg)
+        inp, fwd = forward_filter(log.without_truth(), cfg.ekf, cfg.aircraft)
         t = inp.t
         k0, k1 = outage_samples(t, outage_s)
         kinds = [("recorded IMU", None)]

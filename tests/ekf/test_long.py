@@ -17,7 +17,7 @@ def _synthetic(hours):
 
 
 def _forward(log, cfg):
-    inp, fwd = forward_filter(log, cfg)
+    inp, fwd = forward_filter(log, cfg.ekf, cfg.aircraft)
     return inp.t, fwd
 
 
