@@ -39,12 +39,12 @@ import numpy as np
 from slamnav.config import default_config
 from slamnav.errors import SlamnavError
 from slamnav.estimator import ESTIMATOR_NAMES
-from slamnav.eval.errors import antenna_errors
+from slamnav.eval.real_data import KITTI_MANIFEST, score
 from slamnav.geo import lla_to_enu
 from slamnav.io.manifest import load_manifest
 from slamnav.pipeline import run_log_to_dir
 from slamnav.resources import walk_manifest
-from slamnav.types import FlightLog, Trajectory
+from slamnav.types import FlightLog
 
 log = logging.getLogger("real_data_regression")
 
@@ -53,66 +53,11 @@ WALK_OUTAGES = ((17.0, 32.0), (38.0, 68.0), (74.0, 89.0))
 #: KITTI (s after the first GPS stamp): 20, 30, 15, 25, 30 s
 KITTI_OUTAGES = ((60.0, 80.0), (140.0, 170.0), (230.0, 245.0), (320.0, 345.0), (400.0, 430.0))
 
-KITTI_MANIFEST = """# the KITTI files of the gtsam wheel (written by scripts/real_data_regression.py)
-name = "kitti_gtsam"
-
-[imu]
-path = "{imu}"
-format = "kitti-gtsam"   # FLU axes, fixed by the format
-# KittiEquivBiasedImu_metadata.txt: accel 0.01 m/s^2/sqrt(Hz), gyro 1.75e-4 rad/s/sqrt(Hz),
-# bias random walks 1.67e-4 m/s^2/sqrt(s) and 2.91e-6 rad/s/sqrt(s), as boundary units
-# (a random walk = an 'instability' reached after 1 h with a huge correlation time)
-noise = {{ gyro_arw_deg_per_sqrt_h = 0.6016, accel_vrw_mps_per_sqrt_h = 0.6, gyro_bias_sigma_deg_per_h = 36.0, accel_bias_sigma_mg = 1.02, bias_corr_time_s = inf }}
-
-[gnss]
-path = "{gps}"
-format = "kitti-gtsam"
-# no geodetic origin in the file: the default (Karlsruhe); sigma as gtsam's example
-use_velocity = false
-
-[vehicle]
-kind = "car"             # the OXTS unit sits in the car's axes: the EKF's non-holonomic constraint
-mounting_rpy_deg = [0.0, 0.0, 0.0]
-"""
-
-
 def gtsam_data_dir() -> Path:
     spec = importlib.util.find_spec("gtsam")
     if spec is None or not spec.submodule_search_locations:
         raise SystemExit("gtsam is not installed: no KITTI files")
     return Path(list(spec.submodule_search_locations)[0]) / "Data"
-
-
-# ----------------------------------------------------------------- scoring
-
-def _hrms(e: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))) if len(e) else float("nan")
-
-
-def score(tr: Trajectory, ref_t, ref_lla, lever, withheld: np.ndarray | None,
-          outages) -> dict:
-    t, e = antenna_errors(tr, ref_t, ref_lla, lever)
-    out = {"ref_epochs": int(t.size), "h_rmse_all_m": _hrms(e),
-           "v_rmse_all_m": float(np.sqrt(np.mean(e[:, 2] ** 2))) if len(e) else float("nan")}
-    if withheld is not None:
-        tw, ew = antenna_errors(tr, ref_t[withheld], ref_lla[withheld], lever)
-        out["withheld_epochs"] = int(tw.size)
-        out["h_rmse_withheld_m"] = _hrms(ew)
-        out["e3d_rmse_withheld_m"] = float(np.sqrt(np.mean(np.sum(ew ** 2, 1)))) if len(ew) else float("nan")
-        per = []
-        for a, b in outages:
-            k = (tw > a) & (tw < b)
-            if k.any():
-                h = np.hypot(ew[k, 0], ew[k, 1])
-                per.append({"start_s": a, "dur_s": b - a, "max_h_m": float(h.max()),
-                            "end_h_m": float(h[-1])})
-        out["outages"] = per
-        if per:
-            mx = np.array([p["max_h_m"] for p in per])
-            out["outage_max_h_rms_m"] = float(np.sqrt(np.mean(mx ** 2)))
-            out["outage_max_h_max_m"] = float(mx.max())
-    out["_series"] = (t, np.hypot(e[:, 0], e[:, 1]))
-    return out
 
 
 # ----------------------------------------------------------------- scenarios

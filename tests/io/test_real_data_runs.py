@@ -4,19 +4,16 @@ far above the fixes' sigmas but far below what a frame/axis/clock error at impor
 (hundreds of metres). Figures: scripts/real_data_regression.py."""
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from slamnav.config import default_config
 from slamnav.estimator import ESTIMATOR_NAMES
+from slamnav.eval.real_data import KITTI_MANIFEST, score
 from slamnav.io.manifest import load_manifest
 from slamnav.pipeline import run_log_to_dir
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
-import real_data_regression as rdr  # noqa: E402
 
 #: horizontal RMS (m) of the antenna track at the reference epochs, all GNSS given
 BOUND_M = {"walk": 3.0, "kitti": 15.0}
@@ -24,7 +21,7 @@ BOUND_M = {"walk": 3.0, "kitti": 15.0}
 
 def _kitti_log(tmp_path, kitti_files):
     p = tmp_path / "kitti.toml"
-    p.write_text(rdr.KITTI_MANIFEST.format(imu=kitti_files[0], gps=kitti_files[1]))
+    p.write_text(KITTI_MANIFEST.format(imu=kitti_files[0], gps=kitti_files[1]))
     return load_manifest(p)
 
 
@@ -45,6 +42,6 @@ def test_every_estimator_on_real_logs(tmp_path, walk_dir, kitti_files, dataset, 
     assert np.max(np.diff(tr.t)) <= max(1.0, imu_gap) + 1e-9
     g = log.gnss
     ref = (g.quality == 1) if dataset == "walk" else np.ones(len(g), bool)
-    sc = rdr.score(tr, g.t[ref], g.lla[ref], log.meta.lever_arm_b, None, [])
+    sc = score(tr, g.t[ref], g.lla[ref], log.meta.lever_arm_b, None, [])
     assert sc["ref_epochs"] > 0.9 * ref.sum()
     assert math.isfinite(sc["h_rmse_all_m"]) and sc["h_rmse_all_m"] < BOUND_M[dataset]
