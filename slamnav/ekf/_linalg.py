@@ -12,7 +12,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..ins._blas import preload_cython_blas
+
+preload_cython_blas()  # before numba loads its BLAS: no scipy.linalg import (see _blas)
+
+from numba import njit  # noqa: E402
 
 
 @njit(cache=True)

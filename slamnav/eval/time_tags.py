@@ -51,9 +51,34 @@ def apparent_latency(tr: Trajectory, gnss: GnssFixes, lever_arm_b) -> tuple[np.n
     return t[moving], tau[moving], sigma[moving]
 
 
-def _side(tau: np.ndarray, sigma: np.ndarray) -> tuple[float, float]:
-    """Median and its sigma (1.2533 sigma / sqrt(n) of a Gaussian sample's median)."""
-    return float(np.median(tau)), float(1.2533 * np.median(sigma) / np.sqrt(tau.size))
+_CHUNK = 1 << 20  #: window values sorted at once (bounds the memory of dense fixes)
+
+
+def window_medians(x: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """``np.median(x[start[i]:start[i] + count[i]])`` for every ``i`` (``count >= 1``), the same
+    float64 values without a Python loop: the windows padded with +inf, sorted, and the middle
+    one (odd count) or the mean of the middle two (even count) taken; NaN where a window holds
+    one, as ``np.median`` gives."""
+    out = np.empty(start.size)
+    width = int(count.max()) if count.size else 0
+    col = np.arange(width)
+    rows = max(1, _CHUNK // max(width, 1))
+    for a in range(0, start.size, rows):
+        s, c = start[a:a + rows], count[a:a + rows]
+        w = np.where(col < c[:, None], x[np.minimum(s[:, None] + col, x.size - 1)], np.inf)
+        w.sort(axis=1)
+        r, h = np.arange(s.size), c // 2
+        upper, lower = w[r, h], w[r, np.maximum(h - 1, 0)]
+        med = np.where(c % 2 == 1, upper, (lower + upper) / 2)
+        out[a:a + rows] = np.where(np.isnan(w).any(axis=1), np.nan, med)
+    return out
+
+
+def _side(tau, sigma, start, count) -> tuple[np.ndarray, np.ndarray]:
+    """Medians of the windows and their sigmas (1.2533 sigma / sqrt(n) of a Gaussian sample's
+    median)."""
+    return (window_medians(tau, start, count),
+            1.2533 * window_medians(sigma, start, count) / np.sqrt(count))
 
 
 def latency_steps(t: np.ndarray, tau: np.ndarray, sigma: np.ndarray) -> TimeTagJumps:
@@ -62,14 +87,14 @@ def latency_steps(t: np.ndarray, tau: np.ndarray, sigma: np.ndarray) -> TimeTagJ
     window (t of the first fix after the step, its size)."""
     lo = np.searchsorted(t, t - WINDOW_S, side="left")
     hi = np.searchsorted(t, t + WINDOW_S, side="left")
+    at = np.arange(t.size)
+    ok = np.flatnonzero((at - lo >= MIN_FIXES) & (hi - at >= MIN_FIXES))
     step = np.zeros(t.size)
     z = np.zeros(t.size)
-    for c in range(t.size):
-        if c - lo[c] < MIN_FIXES or hi[c] - c < MIN_FIXES:
-            continue
-        mL, sL = _side(tau[lo[c]:c], sigma[lo[c]:c])
-        mR, sR = _side(tau[c:hi[c]], sigma[c:hi[c]])
-        step[c], z[c] = mR - mL, (mR - mL) / max(np.hypot(sL, sR), 1e-12)
+    mL, sL = _side(tau, sigma, lo[ok], ok - lo[ok])
+    mR, sR = _side(tau, sigma, ok, hi[ok] - ok)
+    step[ok] = mR - mL
+    z[ok] = (mR - mL) / np.maximum(np.hypot(sL, sR), 1e-12)
     cand = (np.abs(step) >= MIN_STEP_S) & (np.abs(z) >= STEP_SIGMAS)
     keep = [c for c in np.flatnonzero(cand)
             if np.abs(z[c]) >= np.abs(z[(t >= t[c] - WINDOW_S) & (t <= t[c] + WINDOW_S)]).max()]

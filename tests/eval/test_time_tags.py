@@ -82,3 +82,27 @@ def test_the_run_warns_of_a_clock_jump_the_fixes_alone_do_not_show(tmp_path):
     assert any("apparent latency against the estimate steps" in w for w in warn), warn
     clean = json.loads((tmp_path / "clean" / "run.json").read_text())["warnings"]
     assert not any("GNSS time tags" in w for w in clean), clean
+
+
+def test_window_medians_are_numpys_medians_bit_for_bit():
+    """The vectorised windows (odd and even counts, NaN, ties, chunked) against np.median."""
+    from slamnav.eval import time_tags
+    rng = np.random.default_rng(7)
+    x = np.round(rng.normal(size=500), 2)  # ties
+    x[[17, 301]] = np.nan
+    start = rng.integers(0, 450, 300)
+    count = rng.integers(1, 50, 300)
+    want = np.array([np.median(x[s:s + c]) for s, c in zip(start, count)])
+    got = time_tags.window_medians(x, start, count)
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(got).any() and (count % 2 == 0).any()
+
+
+def test_window_medians_in_chunks(monkeypatch):
+    from slamnav.eval import time_tags
+    monkeypatch.setattr(time_tags, "_CHUNK", 64)  # a few rows per sort
+    rng = np.random.default_rng(8)
+    x = rng.normal(size=200)
+    start, count = rng.integers(0, 150, 120), rng.integers(1, 40, 120)
+    want = np.array([np.median(x[s:s + c]) for s, c in zip(start, count)])
+    assert np.array_equal(time_tags.window_medians(x, start, count), want)
