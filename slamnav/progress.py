@@ -89,6 +89,9 @@ class TqdmProgress(Progress):
 
     @contextmanager
     def task(self, description: str, total: float | None = None, unit: str = "it"):
+        if self.disable:  # nothing to draw: no tqdm import (~0.05 s of a run's start-up)
+            yield ProgressTask()
+            return
         from tqdm import tqdm
         bar = tqdm(total=total, desc=description, unit=unit, disable=self.disable, file=self.file,
                    dynamic_ncols=True, leave=False, mininterval=REFRESH_S, unit_scale=True,

@@ -68,3 +68,14 @@ def test_spinner_without_total_then_a_bar():
         n = len(buf.getvalue())
         task.spin()  # a bar no longer spins
         assert len(buf.getvalue()) == n
+
+
+def test_a_disabled_bar_draws_nothing_and_takes_every_call():
+    """``slamnav -q``: the tasks are null tasks (no tqdm is built), every call still works."""
+    buf = io.StringIO()
+    for total in (10, None):
+        with TqdmProgress(disable=True, file=buf).task("ekf forward", total=total) as task:
+            task.advance(3)
+            task.set_postfix("x")
+            task.set_total(20)
+    assert buf.getvalue() == ""

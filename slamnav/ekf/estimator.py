@@ -83,7 +83,8 @@ class EkfEstimator:
         air = aircraft_aids(log_, t, align, config.aircraft, layout)
         aids += air
         fwd = run_forward(t, dth, dvel, dt, gnss, align, layout, cfg, meta.lever_arm_b, progress,
-                          aids, per_sample_sigmas(sat, dt) if sat.count else None)
+                          aids, per_sample_sigmas(sat, dt) if sat.count else None,
+                          smoother=self.smooth)
         counters.update(fwd.counters)
         counters.update({f"{nm}_{c}": counters.get(f"{nm}_{c}", 0) for a in air
                          for nm in a.names for c in ("used", "rejected")})

@@ -45,9 +45,9 @@ class ForwardResult:
     par_k: np.ndarray  #: (U,) IMU indices from which par_hist[u] holds
     par_hist: np.ndarray  #: (U, 18)
     ep_k: np.ndarray  #: (E,) IMU index of each epoch
-    P_minus: np.ndarray  #: (E, n, n) before the update at the epoch
+    P_minus: np.ndarray | None  #: (E, n, n) before the update at the epoch (None: no smoother)
     P_plus: np.ndarray  #: (E, n, n) after it
-    Phi: np.ndarray  #: (E, n, n) transition from the previous epoch (identity at 0)
+    Phi: np.ndarray | None  #: (E, n, n) transition from the previous epoch (identity at 0; None: no smoother)
     dx: np.ndarray  #: (E, n) correction applied at the epoch (summed over its fixes)
     counters: dict = field(default_factory=dict)
     series: dict = field(default_factory=dict)
@@ -116,7 +116,10 @@ def _epoch_bounds(t, k0: int, fix_k, aids: Sequence[Aid], cfg: EkfConfig) -> np.
 
 def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layout: StateLayout,
                 cfg: EkfConfig, lever_arm_b, progress: Progress,
-                aids: Sequence[Aid] = (), saturation=None) -> ForwardResult:
+                aids: Sequence[Aid] = (), saturation=None, smoother: bool = True) -> ForwardResult:
+    """The pass over the whole log. ``smoother`` False (a forward-only run) keeps no ``P_minus``
+    and ``Phi`` (two (E, n, n) stacks, 16 MB each on a 500 s log at 4 Hz): only the RTS pass
+    reads them; the filter's own result is the same."""
     N, k0, n = t.size, align.k0, layout.n_total
     timing = StepTiming.from_dt(dt[k0 + 1:], cfg) if N - k0 > 2 else StepTiming.from_dt((), cfg)
     st = ForwardStepper(align, layout, cfg, lever_arm_b, timing,
@@ -129,7 +132,8 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     bounds = _epoch_bounds(t, k0, fix_k, aids, cfg)
     aid_sets = [set(a.k.tolist()) for a in aids]
     E = bounds.size
-    P_minus, P_plus, Phis = np.empty((E, n, n)), np.empty((E, n, n)), np.empty((E, n, n))
+    P_plus = np.empty((E, n, n))
+    P_minus, Phis = (np.empty((E, n, n)), np.empty((E, n, n))) if smoother else (None, None)
     dxs = np.zeros((E, n))
     restart = np.zeros(E, dtype=bool)
     j_fix, kprev = 0, k0
@@ -146,8 +150,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
             rec = st.epoch(int(b), float(t[b]), fx, due)
             out_nav[b] = st.nav
             out_sig[b] = rec.sig
-            P_minus[e], P_plus[e], Phis[e], dxs[e], restart[e] = (rec.P_minus, rec.P_plus,
-                                                                  rec.Phi, rec.dx, rec.restart)
+            P_plus[e], dxs[e], restart[e] = rec.P_plus, rec.dx, rec.restart
+            if smoother:
+                P_minus[e], Phis[e] = rec.P_minus, rec.Phi
     st.finish(float(t[-1]))
     return ForwardResult(k0, out_nav, out_sig, st.sig_idx, np.array(st.par_k),
                          np.array(st.par_hist), bounds.copy(), P_minus, P_plus, Phis, dxs,

@@ -2,8 +2,9 @@
 
 - :func:`write_csv_table`: a header line we write ourselves (pyarrow quotes header names), then
   the columns; float64 values are written in the shortest text that round-trips exactly
-  (``repr``), integers as integers. pyarrow's writer is single-threaded: large tables are
-  formatted in row slices on a few threads (it releases the GIL) and written in order.
+  (``repr``), integers as integers. pyarrow's writer is single-threaded: a table is streamed
+  into the file in pyarrow's row batches; very large ones (from ``2 * _ROWS_PER_THREAD`` rows)
+  are formatted in row slices on a few threads (it releases the GIL) and written in order.
 - :func:`read_float_table`: the rows of plain numeric CSV text as a float64 array, or ``None``
   when anything is off (a field that is not a number, a ragged row, non-finite values): the
   caller then parses line by line to name the bad line. pyarrow's own messages name rows of a
@@ -23,7 +24,10 @@ import pyarrow.csv as pacsv
 
 from .atomic import atomic_path
 
-_ROWS_PER_THREAD = 20_000
+#: rows per formatting thread: below 2x this a table is streamed by one thread straight into the
+#: file (measured on a 51 000 x 28 trajectory, 2 busy cores: 4 threads 0.41 s CPU and +36 MB
+#: of formatted text held at once, 1 thread 0.30-0.39 s and no text buffered; same bytes)
+_ROWS_PER_THREAD = 100_000
 _MAX_THREADS = 4
 
 

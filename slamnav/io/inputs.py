@@ -53,10 +53,14 @@ def read_regular_bytes(path: str | Path, max_bytes: int, error: ErrorFactory) ->
     """The bytes of a regular file of at most ``max_bytes`` (see :func:`check_regular_file`);
     a file that grows past the limit while it is read is refused too."""
     p = Path(path)
-    check_regular_file(p, max_bytes, error)
+    size = check_regular_file(p, max_bytes, error)
     try:
         with open(p, "rb") as fh:
-            raw = fh.read(max_bytes + 1)
+            # the size seen, then whatever the file grew by: read(max_bytes + 1) at once would
+            # reserve 2 GiB of address space for every 5 MB log
+            raw = fh.read(size + 1)
+            if len(raw) > size:
+                raw += fh.read(max_bytes + 1 - len(raw))
     except OSError as e:
         raise error(f"cannot read: {e.strerror}", p) from None
     if len(raw) > max_bytes:

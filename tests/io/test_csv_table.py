@@ -75,3 +75,15 @@ def test_large_tables_written_in_slices_keep_row_order(tmp_path):
     first, rest = read_float_table(b"\n".join(lines[1:]), 2)
     np.testing.assert_array_equal(first, np.arange(n))
     np.testing.assert_array_equal(rest[:, 0], x)
+
+
+def test_threaded_slices_write_the_same_bytes_as_the_stream(tmp_path, monkeypatch):
+    """A large table is formatted in row slices on threads: the file is the one a single
+    streamed write makes (rows in order, no slice lost or repeated)."""
+    from slamnav.io import csv_table
+    rng = np.random.default_rng(11)
+    cols = {"t": np.arange(9001) * 0.01, "x": rng.normal(size=9001), "n": np.arange(9001)}
+    one = write_csv_table(tmp_path / "one.csv", "t,x,n", cols).read_bytes()
+    monkeypatch.setattr(csv_table, "_ROWS_PER_THREAD", 1000)
+    many = write_csv_table(tmp_path / "many.csv", "t,x,n", cols).read_bytes()
+    assert many == one and one.count(b"\n") == 9002

@@ -99,3 +99,18 @@ def test_rtklib_truncated_last_line(tmp_path, caplog):
     with caplog.at_level(logging.WARNING):
         g = read_rtklib_pos(p)
     assert len(g) == 4 and "incomplete" in caplog.text
+
+
+@pytest.mark.parametrize("limit,ok", [(200, True), (50, False)])
+def test_a_file_that_grew_after_its_size_was_taken(tmp_path, monkeypatch, limit, ok):
+    """The file is read up to the size seen, then on up to the limit: a file that grew between
+    the check and the read is read whole, or refused past the limit."""
+    import slamnav.io.inputs as inputs
+    p = tmp_path / "grown.txt"
+    p.write_bytes(b"x" * 100)
+    monkeypatch.setattr(inputs, "check_regular_file", lambda path, max_bytes, error: 10)
+    if ok:
+        assert read_regular_bytes(p, limit, log_format_error) == b"x" * 100
+    else:
+        with pytest.raises(LogFormatError, match="grew past the 50 bytes"):
+            read_regular_bytes(p, limit, log_format_error)
