@@ -13,6 +13,7 @@ Checked against published chi-square tables and scipy in ``tests/test_chi2.py``.
 
 from __future__ import annotations
 
+import functools
 import math
 from statistics import NormalDist
 
@@ -104,8 +105,10 @@ def _start(p: float, k: float) -> float:
     return small if wh <= small or wh <= 0.0 else wh
 
 
+@functools.lru_cache(maxsize=256)  # the gates ask for the same few quantiles per fix
 def chi2_ppf(p: float, dof: float) -> float:
-    """The ``p`` quantile (``0 < p < 1``) of the chi-square distribution with ``dof`` degrees."""
+    """The ``p`` quantile (``0 < p < 1``) of the chi-square distribution with ``dof`` degrees.
+    Memoised: a pure function of its arguments."""
     k = _check_dof(dof)
     if not 0.0 < p < 1.0:
         raise ValueError(f"probability must be in (0, 1), got {p!r}")

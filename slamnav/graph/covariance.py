@@ -23,8 +23,15 @@ from dataclasses import dataclass
 
 import gtsam
 import numpy as np
-from scipy.linalg import lapack
 from threadpoolctl import threadpool_limits
+
+from ..ins._blas import linalg_extension
+
+#: LAPACK (``dtrtri``) without the import of the whole scipy.linalg package (0.3-0.7 s): the
+#: compiled module ``scipy.linalg.lapack`` re-exports
+_flapack = linalg_extension("_flapack")
+if _flapack is None:  # an unusual scipy layout: the ordinary import
+    from scipy.linalg import lapack as _flapack
 
 
 @dataclass(frozen=True)
@@ -94,7 +101,7 @@ def _positions(where: dict[int, np.ndarray], keys: Sequence[int]) -> np.ndarray:
 
 def _upper_inverse(R: np.ndarray) -> np.ndarray:
     """R⁻¹ of an upper-triangular R (LAPACK trtri; a zero pivot is an unobservable variable)."""
-    Rinv, info = lapack.dtrtri(R, lower=0)
+    Rinv, info = _flapack.dtrtri(R, lower=0)
     if info != 0:
         raise RuntimeError(f"Indeterminant system: zero pivot {info} in a clique's R")
     return Rinv

@@ -17,5 +17,12 @@ def antenna_velocity_offset_n(R_nb: np.ndarray, omega_nb_b: np.ndarray,
                               lever_arm_b: np.ndarray) -> np.ndarray:
     """Antenna minus IMU velocity, navigation frame: ``R_nb (omega_nb_b x l_b)`` (m/s), with
     ``omega_nb_b`` the body rate relative to the navigation frame (rad/s, FRD)."""
-    return np.asarray(R_nb, float) @ np.cross(np.asarray(omega_nb_b, float),
-                                              np.asarray(lever_arm_b, float))
+    return np.asarray(R_nb, float) @ cross3(omega_nb_b, lever_arm_b)
+
+
+def cross3(a, b) -> np.ndarray:
+    """``a x b`` of two 3-vectors: the products and differences ``np.cross`` makes (the same
+    float64 values), without its axis handling (~20 us a call; the graph calls it per fix)."""
+    a0, a1, a2 = np.asarray(a, float).tolist()
+    b0, b1, b2 = np.asarray(b, float).tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

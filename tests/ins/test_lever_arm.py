@@ -23,3 +23,11 @@ def test_the_graph_and_the_ekf_share_it(rng):
     from slamnav.graph import factors
     assert factors.lever_arm_velocity_n0 is antenna_velocity_offset_n
     assert measurements.antenna_velocity_offset_n is antenna_velocity_offset_n
+
+
+def test_cross3_is_numpys_cross_bit_for_bit():
+    from slamnav.ins.lever_arm import cross3
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        a, b = rng.normal(size=3) * 10.0 ** rng.integers(-8, 8), rng.normal(size=3)
+        assert np.array_equal(cross3(a, b), np.cross(a, b))
