@@ -11,7 +11,8 @@ peak RSS <= 200 MB.
 ``--baseline DIR`` also times the slamnav of another checkout (e.g. a clone of main) on the same
 files in the same run (its ``slamnav`` comes first on PYTHONPATH), the runs of the two
 interleaved so that a shared machine's load hits both alike. ``--cold`` first times one ekf
-run with an empty numba cache (the first run after an install).
+run with an empty numba cache (the first run after an install). Each tree gets its own numba and
+bytecode caches in the temporary work folder (nothing is written into the checkouts).
 
     .venv/bin/python scripts/bench_process.py [--repeat 5] [--baseline ../main] [--cold]
 """
@@ -56,9 +57,17 @@ def phases(out: Path) -> str:
 
 
 class Tree:
-    def __init__(self, label: str, code: Path, work: Path):
+    """A checkout to time: its own numba cache and its own bytecode cache in the work folder (as
+    an install has its ``.pyc`` files: ``PYTHONDONTWRITEBYTECODE`` in the caller's environment
+    would otherwise make every run compile slamnav's sources, ~0.3 s; ``--no-bytecode`` keeps
+    that condition)."""
+
+    def __init__(self, label: str, code: Path, work: Path, bytecode: bool = True):
         self.label, self.code = label, code
         self.env = dict(os.environ, PYTHONPATH=str(code), NUMBA_CACHE_DIR=str(work / f"numba-{label}"))
+        if bytecode:
+            self.env.pop("PYTHONDONTWRITEBYTECODE", None)
+            self.env["PYTHONPYCACHEPREFIX"] = str(work / f"pyc-{label}")
 
 
 def bench(trees, manifest: Path, est: str, repeat: int, work: Path) -> None:
@@ -91,6 +100,8 @@ def main(argv=None) -> int:
     ap.add_argument("--estimators", default="ekf,batch,isam2")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout to time too")
     ap.add_argument("--cold", action="store_true", help="also time a first run, empty numba cache")
+    ap.add_argument("--no-bytecode", action="store_true",
+                    help="keep the caller's PYTHONDONTWRITEBYTECODE (sources compiled every run)")
     args = ap.parse_args(argv)
     estimators = args.estimators.split(",")
     trees = [("this", ROOT)] + ([("baseline", args.baseline.resolve())] if args.baseline else [])
@@ -99,7 +110,7 @@ def main(argv=None) -> int:
         manifest = write_car_size_log(work / "log")
         print(f"log: {manifest.parent} ({(manifest.parent / 'imu.csv').stat().st_size / 1e6:.1f} MB "
               f"IMU CSV); python {sys.executable}")
-        trees = [Tree(label, code, work) for label, code in trees]
+        trees = [Tree(label, code, work, not args.no_bytecode) for label, code in trees]
         for t in trees if args.cold else ():
             cold_first_run(t, manifest, work)
         for est in estimators:

@@ -46,7 +46,7 @@ class ForwardResult:
     par_hist: np.ndarray  #: (U, 18)
     ep_k: np.ndarray  #: (E,) IMU index of each epoch
     P_minus: np.ndarray | None  #: (E, n, n) before the update at the epoch (None: no smoother)
-    P_plus: np.ndarray  #: (E, n, n) after it
+    P_plus: np.ndarray  #: (E, n, n) after it (without smoother: (E, 9, 9), its navigation block)
     Phi: np.ndarray | None  #: (E, n, n) transition from the previous epoch (identity at 0; None: no smoother)
     dx: np.ndarray  #: (E, n) correction applied at the epoch (summed over its fixes)
     counters: dict = field(default_factory=dict)
@@ -118,8 +118,9 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
                 cfg: EkfConfig, lever_arm_b, progress: Progress,
                 aids: Sequence[Aid] = (), saturation=None, smoother: bool = True) -> ForwardResult:
     """The pass over the whole log. ``smoother`` False (a forward-only run) keeps no ``P_minus``
-    and ``Phi`` (two (E, n, n) stacks, 16 MB each on a 500 s log at 4 Hz): only the RTS pass
-    reads them; the filter's own result is the same."""
+    and ``Phi`` and only the navigation block of ``P_plus`` (three (E, n, n) stacks, 16 MB each
+    on a 500 s log at 4 Hz): only the RTS pass reads them whole; the filter's own result is the
+    same."""
     N, k0, n = t.size, align.k0, layout.n_total
     timing = StepTiming.from_dt(dt[k0 + 1:], cfg) if N - k0 > 2 else StepTiming.from_dt((), cfg)
     st = ForwardStepper(align, layout, cfg, lever_arm_b, timing,
@@ -132,7 +133,8 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
     bounds = _epoch_bounds(t, k0, fix_k, aids, cfg)
     aid_sets = [set(a.k.tolist()) for a in aids]
     E = bounds.size
-    P_plus = np.empty((E, n, n))
+    n_kept = n if smoother else 9
+    P_plus = np.empty((E, n_kept, n_kept))
     P_minus, Phis = (np.empty((E, n, n)), np.empty((E, n, n))) if smoother else (None, None)
     dxs = np.zeros((E, n))
     restart = np.zeros(E, dtype=bool)
@@ -150,7 +152,7 @@ def run_forward(t, dth, dvel, dt, gnss: GnssFixes | None, align: Alignment, layo
             rec = st.epoch(int(b), float(t[b]), fx, due)
             out_nav[b] = st.nav
             out_sig[b] = rec.sig
-            P_plus[e], dxs[e], restart[e] = rec.P_plus, rec.dx, rec.restart
+            P_plus[e], dxs[e], restart[e] = rec.P_plus[:n_kept, :n_kept], rec.dx, rec.restart
             if smoother:
                 P_minus[e], Phis[e] = rec.P_minus, rec.Phi
     st.finish(float(t[-1]))

@@ -54,6 +54,17 @@ def paper_runs():
     return log, res
 
 
+def test_forward_only_run_is_the_smoothers_forward_pass(paper_runs):
+    """``ekf`` keeps no smoother stacks (run_forward(smoother=False)): its trajectory, sigmas,
+    biases and navigation covariances are exactly those of ekf-rts's forward pass."""
+    log, res = paper_runs
+    tr = make_estimator("ekf").run(log.without_truth(), SlamnavConfig()).trajectory
+    fwd = res.extra_trajectories["forward"]
+    for name in ("t", "lla", "vel_n", "q_nb", "pos_sigma_n", "att_sigma", "gyro_bias",
+                 "accel_bias_sigma", "cov_t", "nav_cov"):
+        assert np.array_equal(getattr(tr, name), getattr(fwd, name)), name
+
+
 def test_outputs_complete_and_finite(paper_runs):
     log, res = paper_runs
     tr, fwd = res.trajectory, res.extra_trajectories["forward"]
