@@ -14,7 +14,11 @@ interleaved so that a shared machine's load hits both alike. ``--cold`` first ti
 run with an empty numba cache (the first run after an install). Each tree gets its own numba and
 bytecode caches in the temporary work folder (nothing is written into the checkouts).
 
-    .venv/bin/python scripts/bench_process.py [--repeat 5] [--baseline ../main] [--cold]
+``--floor`` times the fixed start-up costs a run cannot go below, each in its own process
+(CPU, as the load of a shared machine stretches wall time): the interpreter, numpy, numba with
+one cached kernel call, the CLI framework, pyarrow, gtsam.
+
+    .venv/bin/python scripts/bench_process.py [--repeat 5] [--baseline ../main] [--cold] [--floor]
 """
 
 from __future__ import annotations
@@ -30,10 +34,18 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-from slamnav.sim.textlog_case import write_car_size_log
 TARGETS_S = {"ekf": 2.0, "batch": 3.0}
 TARGET_RSS_MB = 200.0
+
+
+def write_log(folder: Path) -> Path:
+    """The benchmark log, written by a child process: this process stays small, since a child's
+    peak RSS (``wait4``) starts from the size of the process it was forked from."""
+    code = ("import sys; from pathlib import Path; from slamnav.sim.textlog_case import "
+            "write_car_size_log; print(write_car_size_log(Path(sys.argv[1])))")
+    out = subprocess.run([sys.executable, "-c", code, str(folder)], check=True,
+                         capture_output=True, text=True)
+    return Path(out.stdout.strip().splitlines()[-1])
 
 
 def run_once(tree: Tree, manifest: Path, est: str, out: Path) -> tuple[float, float, float]:
@@ -94,12 +106,53 @@ def cold_first_run(tree: Tree, manifest: Path, work: Path) -> None:
           f"peak RSS {rss:.0f} MB  (target <= 10 s: {'ok' if wall <= 10.0 else 'MISSED'})")
 
 
+#: the fixed start-up costs a run cannot go below: (label, code); each one a whole process
+FLOOR_STEPS = (
+    ("python (interpreter, site)", "pass"),
+    ("+ numpy", "import numpy"),
+    ("+ numba, one cached kernel with a BLAS product called",
+     "import numpy as np, floor_kernel; floor_kernel.product(np.eye(31), np.eye(31))"),
+    ("typer + pydantic (the CLI framework)", "import typer, pydantic"),
+    ("pyarrow + its CSV module", "import pyarrow, pyarrow.csv"),
+    ("gtsam", "import gtsam"),
+)
+FLOOR_KERNEL = """from slamnav.ins._blas import preload_cython_blas
+preload_cython_blas()
+from numba import njit
+@njit(cache=True)
+def product(a, b):
+    return a @ b
+"""
+
+
+def floor(tree: Tree, work: Path, repeat: int) -> None:
+    """Median CPU (user + sys) and peak RSS of each FLOOR_STEPS process (the kernel compiled and
+    cached by an untimed first run)."""
+    code = work / "floor"
+    code.mkdir(exist_ok=True)
+    (code / "floor_kernel.py").write_text(FLOOR_KERNEL)
+    env = dict(tree.env, PYTHONPATH=f"{code}{os.pathsep}{tree.code}")
+    for label, snippet in FLOOR_STEPS:
+        runs = []
+        for _ in range(repeat + 1):
+            p = subprocess.Popen([sys.executable, "-c", snippet], cwd=code, env=env)
+            _, status, ru = os.wait4(p.pid, 0)
+            if os.waitstatus_to_exitcode(status) != 0:
+                raise SystemExit(f"floor step {label!r} failed")
+            runs.append((ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0))
+        cpu, rss = zip(*runs[1:])
+        print(f"floor  {label:55s} CPU median {statistics.median(cpu):5.2f} s  "
+              f"peak RSS {statistics.median(rss):4.0f} MB")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--estimators", default="ekf,batch,isam2")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout to time too")
     ap.add_argument("--cold", action="store_true", help="also time a first run, empty numba cache")
+    ap.add_argument("--floor", action="store_true",
+                    help="also time the fixed start-up costs (numpy, numba, typer, pyarrow, gtsam)")
     ap.add_argument("--no-bytecode", action="store_true",
                     help="keep the caller's PYTHONDONTWRITEBYTECODE (sources compiled every run)")
     args = ap.parse_args(argv)
@@ -107,7 +160,7 @@ def main(argv=None) -> int:
     trees = [("this", ROOT)] + ([("baseline", args.baseline.resolve())] if args.baseline else [])
     with tempfile.TemporaryDirectory(prefix="bench_process_") as tmp:
         work = Path(tmp)
-        manifest = write_car_size_log(work / "log")
+        manifest = write_log(work / "log")
         print(f"log: {manifest.parent} ({(manifest.parent / 'imu.csv').stat().st_size / 1e6:.1f} MB "
               f"IMU CSV); python {sys.executable}")
         trees = [Tree(label, code, work, not args.no_bytecode) for label, code in trees]
@@ -115,6 +168,8 @@ def main(argv=None) -> int:
             cold_first_run(t, manifest, work)
         for est in estimators:
             bench(trees, manifest, est, args.repeat, work)
+        if args.floor:
+            floor(trees[0], work, args.repeat)
     return 0
 
 
