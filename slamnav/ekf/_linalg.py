@@ -17,7 +17,7 @@ from ..ins._blas import preload_cython_blas
 
 preload_cython_blas()  # before numba loads its BLAS: no scipy.linalg import (see _blas)
 
-from numba import njit  # noqa: E402
+from numba import njit
 
 
 @njit(cache=True)

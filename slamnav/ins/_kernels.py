@@ -33,7 +33,7 @@ from ._blas import preload_cython_blas
 
 preload_cython_blas()  # before numba loads its BLAS: no scipy.linalg import (see _blas)
 
-from numba import njit  # noqa: E402
+from numba import njit
 
 from ..geo import A, E2, F, GAMMA_E, K_SOMIGLIANA, M_GRAV, OMEGA_E
 from ..types import G0_STD
