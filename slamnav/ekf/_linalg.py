@@ -12,6 +12,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..ins._blas import preload_cython_blas
+
+preload_cython_blas()  # before numba loads its BLAS: no scipy.linalg import (see _blas)
+
 from numba import njit
 
 

@@ -59,7 +59,7 @@ class EkfEstimator:
     def run(self, log_: FlightLog, config: SlamnavConfig, progress: Progress = NULL_PROGRESS) -> RunResult:
         cfg = config.ekf
         wall0 = time.perf_counter()
-        inp, fwd = forward_filter(log_, cfg, config.aircraft, progress)
+        inp, fwd = forward_filter(log_, cfg, config.aircraft, progress, smoother=self.smooth)
         t, align, layout, air, counters = inp.t, inp.align, inp.layout, inp.air, inp.counters
         stills, warnings = inp.stills, inp.warnings
         counters.update(fwd.counters)
@@ -149,11 +149,14 @@ def prepare_inputs(log_: FlightLog, cfg: EkfConfig, aircraft: AircraftConfig) ->
 
 
 def forward_filter(log_: FlightLog, cfg: EkfConfig, aircraft: AircraftConfig,
-                   progress: Progress = NULL_PROGRESS) -> tuple[FilterInputs, ForwardResult]:
-    """The forward filter over a log (without truth) as ``ekf`` runs it: its inputs and result."""
+                   progress: Progress = NULL_PROGRESS,
+                   smoother: bool = True) -> tuple[FilterInputs, ForwardResult]:
+    """The forward filter over a log (without truth) as ``ekf`` runs it: its inputs and result
+    (``smoother`` False: without the stacks only the RTS pass reads, see ``run_forward``)."""
     inp = prepare_inputs(log_, cfg, aircraft)
     fwd = run_forward(inp.t, inp.dth, inp.dvel, inp.dt, inp.gnss, inp.align, inp.layout,
-                      cfg, log_.meta.lever_arm_b, progress, inp.aids, inp.sample_sigmas)
+                      cfg, log_.meta.lever_arm_b, progress, inp.aids, inp.sample_sigmas,
+                      smoother=smoother)
     return inp, fwd
 
 

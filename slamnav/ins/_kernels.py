@@ -28,6 +28,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ._blas import preload_cython_blas
+
+preload_cython_blas()  # before numba loads its BLAS: no scipy.linalg import (see _blas)
+
 from numba import njit
 
 from ..geo import A, E2, F, GAMMA_E, K_SOMIGLIANA, M_GRAV, OMEGA_E
