@@ -30,6 +30,8 @@ def test_partial_config_overrides_only_given_keys():
     ("[graph]\nkeyframe_dt_s = -1.0\n", "graph.keyframe_dt_s"),
     ("[output]\nrate_hz = 0.5\n", "output.rate_hz"),
     ("[ekf]\nuse_gnss_velocity = 1\n", "ekf.use_gnss_velocity"),
+    ("[aircraft]\ngraph_window_s = 0\n", "aircraft.graph_window_s"),
+    ("[aircraft]\ngraph_correlated_fraction = 1.0\n", "aircraft.graph_correlated_fraction"),
 ])
 def test_bad_configs_name_the_key(text, key):
     with pytest.raises(ConfigError) as e:

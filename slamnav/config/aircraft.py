@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .checks import SectionChecker
+
 
 @dataclass(frozen=True)
 class AircraftConfig:
@@ -26,19 +28,28 @@ class AircraftConfig:
     mag_heading_sigma_deg: float = 1.0
     #: decimal year of the flight for the WMM when the log does not give it (0: the log's)
     mag_date_year: float = 0.0
-    #: the factor graph fuses the heading at most this often (a Python factor per sample)
-    graph_mag_interval_s: float = 1.0
     # ---- airspeed and wind
     airspeed: bool = True
     airspeed_interval_s: float = 0.2
     airspeed_sigma_floor_mps: float = 0.5
-    #: the factor graph fuses airspeed at most this often (a Python factor per sample)
-    graph_airspeed_interval_s: float = 1.0
     wind_sigma0_mps: float = 10.0  #: prior 1-sigma of each wind state (N, E)
     wind_rw_mps_per_sqrt_s: float = 0.05  #: random-walk density of each wind state
     #: fuse the fixed-wing zero-sideslip pseudo-measurement with each airspeed sample
     sideslip: bool = True
     sideslip_sigma_mps: float = 0.5  #: 1-sigma of the body-y air velocity
+    # ---- factor graph (slamnav/graph/air_window.py)
+    #: the graph stacks every magnetometer / airspeed sample of this span into one factor
+    graph_window_s: float = 1.0
+    #: share of each sample's sigma common to the samples of one window (iron, pitot scale and
+    #: lag, gust sideslip); the rest is white
+    graph_correlated_fraction: float = 0.7
+
+    def __post_init__(self):
+        c = SectionChecker(self, "aircraft")
+        c.positive("graph_window_s")
+        f = self.graph_correlated_fraction
+        if not (isinstance(f, (int, float)) and 0.0 <= f < 1.0):
+            c.fail("graph_correlated_fraction", f"must be in [0, 1), got {f!r}")
 
 
 def fused_sensors(flight, cfg: AircraftConfig) -> tuple[str, ...]:

@@ -1,7 +1,8 @@
-"""Errors and Jacobians of the graph's magnetic-heading and airspeed factors (pure numpy; the
-factors are in :mod:`slamnav.graph.aircraft_factors`). Pose derivatives are with respect to
-gtsam's Pose3 tangent ``[omega_b, t_b]`` (right perturbation ``R Exp(omega)``); ``R_n0b`` is
-the body attitude in the graph's frame n0, ``R_n0n`` the local NED at the keyframe in n0.
+"""Errors and Jacobians of the graph's magnetic-heading and airspeed factors (pure numpy,
+vectorised over the samples of a window; the factors are in :mod:`slamnav.graph.air_window`).
+Rotation derivatives are with respect to the right perturbation ``R Exp(omega)`` of each
+sample's attitude ``R_n0b`` (body attitude in the graph's frame n0); ``R_n0n`` is the local NED
+in n0.
 
 - **Heading**: the measured field in local NED, ``m_n = R_n0n^T R_n0b m_b``, points at the
   WMM declination ``D``: ``e = wrap(atan2(m_n,y, m_n,x) - D)`` (the heading error, rad; the
@@ -13,34 +14,38 @@ the body attitude in the graph's frame n0, ``R_n0n`` the local NED at the keyfra
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
+def heading_errors(R_n0b, R_n0n, m_b, declination: float):
+    """``R_n0b`` (n, 3, 3), ``m_b`` (n, 3): ``(e (n,), J_rot (n, 3))``."""
+    R_nb = np.einsum("ji,njk->nik", R_n0n, R_n0b)
+    m_n = np.einsum("nij,nj->ni", R_nb, m_b)
+    h2 = m_n[:, 0] ** 2 + m_n[:, 1] ** 2
+    e = np.remainder(np.arctan2(m_n[:, 1], m_n[:, 0]) - declination + np.pi, 2.0 * np.pi) - np.pi
+    # d e / d (R_nb x), x in the body
+    g = (-m_n[:, 1, None] * R_nb[:, 0] + m_n[:, 0, None] * R_nb[:, 1]) / h2[:, None]
+    return e, np.cross(m_b, g)  # g . (-[m_b x] omega) = (m_b x g) . omega
+
+
 def heading_error(R_n0b, R_n0n, m_b, declination: float):
-    """``(e (1,), J_pose (1, 6))``."""
-    R_nb = R_n0n.T @ R_n0b
-    m_n = R_nb @ m_b
-    h2 = m_n[0] ** 2 + m_n[1] ** 2
-    e = math.remainder(math.atan2(m_n[1], m_n[0]) - declination, 2.0 * math.pi)
-    g = (-m_n[1] * R_nb[0] + m_n[0] * R_nb[1]) / h2  # d e / d (R_nb x), x in the body
-    J = np.zeros((1, 6))
-    J[0, 0:3] = np.cross(m_b, g)  # g . (-[m_b x] omega) = (m_b x g) . omega
-    return np.array([e]), J
+    """One sample: ``(e (1,), J_pose (1, 6))`` (pose tangent ``[omega_b, t_b]``)."""
+    e, J = heading_errors(np.asarray(R_n0b)[None], R_n0n, np.asarray(m_b, float)[None], declination)
+    return e, np.hstack([J, np.zeros((1, 3))])
 
 
-def air_error(R_n0b, v_n0, wind_ne, R_n0n, tas: float):
-    """``(e (2,), J_pose (2, 6), J_vel (2, 3), J_wind (2, 2))``."""
+def air_errors(R_n0b, v_n0, wind_ne, R_n0n, tas):
+    """``R_n0b`` (n, 3, 3), ``v_n0`` (n, 3), ``wind_ne`` (2,), ``tas`` (n,):
+    ``(e (n, 2), J_rot (n, 2, 3), J_vel (n, 2, 3), J_wind (n, 2, 2))``."""
     W = R_n0n[:, 0:2]
     a = v_n0 - W @ wind_ne
-    s = float(np.linalg.norm(a))
-    a_b = R_n0b.T @ a
-    e = np.array([s - tas, a_b[1]])
-    J_pose = np.zeros((2, 6))
-    J_pose[1, 0:3] = (a_b[2], 0.0, -a_b[0])  # row y of [a_b x]
-    J_vel = np.empty((2, 3))
-    J_vel[0] = a / s
-    J_vel[1] = R_n0b[:, 1]
-    J_wind = -J_vel @ W
-    return e, J_pose, J_vel, J_wind
+    s = np.linalg.norm(a, axis=1)
+    a_b = np.einsum("nji,nj->ni", R_n0b, a)
+    e = np.column_stack([s - tas, a_b[:, 1]])
+    n = a.shape[0]
+    J_rot = np.zeros((n, 2, 3))
+    J_rot[:, 1, 0], J_rot[:, 1, 2] = a_b[:, 2], -a_b[:, 0]  # row y of [a_b x]
+    J_vel = np.empty((n, 2, 3))
+    J_vel[:, 0] = a / s[:, None]
+    J_vel[:, 1] = R_n0b[:, :, 1]
+    return e, J_rot, J_vel, -J_vel @ W

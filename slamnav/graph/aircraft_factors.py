@@ -1,18 +1,20 @@
-"""Factors of the aircraft sensors at the keyframes (the sensor sample nearest each keyframe,
-at most one every ``aircraft.<sensor>_interval_s``):
+"""Factors of the aircraft sensors:
 
-- **barometer**: gtsam's ``BarometricFactor`` on the pose and a baro-offset variable ``z_k``
-  (one per keyframe from the first baro factor on, chained by a random walk). Its model is ``t_z + z - h(P)`` with
-  ``t_z`` the pose's third coordinate; n0 is NED (down), so the offset variable holds minus the
-  baro offset and the measured pressure ``P`` is the standard-atmosphere pressure of
-  ``h0 + c_k - h_baro`` (``h0`` the origin's height, ``c_k`` the Earth's curvature below the
-  keyframe's initial position), so that the factor says ``h0 - t_z + c_k = h_baro - b``;
+- **barometer** (at the keyframes: the sample nearest each keyframe, at most one every
+  ``aircraft.baro_interval_s``): gtsam's ``BarometricFactor`` on the pose and a baro-offset
+  variable ``z_k`` (one per keyframe from the first baro factor on, chained by a random walk). Its
+  model is ``t_z + z - h(P)`` with ``t_z`` the pose's third coordinate; n0 is NED (down), so the
+  offset variable holds minus the baro offset and the measured pressure ``P`` is the
+  standard-atmosphere pressure of ``h0 + c_k - h_baro`` (``h0`` the origin's height, ``c_k`` the
+  Earth's curvature below the keyframe's initial position), so that the factor says
+  ``h0 - t_z + c_k = h_baro - b``;
 - **magnetic heading** (the tilt-compensated heading at the current estimate) and **airspeed +
-  zero sideslip** (wind variables ``w_k``, N/E, one per keyframe, chained likewise):
-  ``gtsam.CustomFactor`` with the errors and Jacobians of :mod:`.aircraft_errors`, at most every
-  ``aircraft.graph_mag_interval_s`` / ``graph_airspeed_interval_s`` (a Python callback per factor
-  and linearisation: gtsam's threads contend for the interpreter, about 1 ms each on a busy
-  machine).
+  zero sideslip** (wind variables ``w_k``, N/E, one per keyframe, chained likewise): every sample,
+  one stacked ``gtsam.CustomFactor`` per sensor and window of ``aircraft.graph_window_s``
+  (:mod:`.air_window`).
+
+Each factor is kept with its :class:`AirRecord` so that the batch's gate
+(:mod:`.aircraft_gate`) can test its samples at the solution and rebuild it without the bad ones.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 
 from ..config.aircraft import AircraftConfig, fused_sensors
 from ..geomag import flight_year, wmm_declination_rad
-from .aircraft_errors import air_error, heading_error
+from .air_window import AirWindow, ImuTrack
 from .keys import V, X
 
 #: iSAM2 relinearisation thresholds of the variables: symbol -> (dimension, threshold): the
@@ -40,11 +42,28 @@ def W(j: int) -> int:
     return gtsam.symbol("w", int(j))
 
 
+@dataclass(frozen=True)
+class AirRecord:
+    """One aircraft-sensor factor: its sensor, keyframe, the gtsam factor, and either the
+    window of samples it stacks (mag, airspeed) or the baro sample's sigma (m)."""
+
+    sensor: str  #: "baro" | "mag" | "airspeed"
+    k: int
+    factor: object
+    window: AirWindow | None = None
+    sigma: float = 0.0
+
+    @property
+    def samples(self) -> int:
+        return 1 if self.window is None else int(self.window.dt.size)
+
+
 @dataclass
 class AircraftFactors:
     factors: list  #: per keyframe
     values: list  #: per keyframe: the variables first used there
     counters: dict = field(default_factory=dict)
+    records: list = field(default_factory=list)  #: AirRecord of every factor
 
 
 def nearest_samples(t_s, ok, kf_t, step_s: float, period_s: float):
@@ -83,101 +102,124 @@ class _Chain:
                                              float(self.kf_t[k] - self.kf_t[k - 1])))
 
 
-def _custom(keys, sigmas, fn):
-    return gtsam.CustomFactor(gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)),
-                              gtsam.KeyVector(keys), fn)
+
+@dataclass(frozen=True)
+class _Ctx:
+    log: object
+    cfg: AircraftConfig
+    kf_t: np.ndarray
+    frame: object
+    ps: np.ndarray  #: (K, 3) initial keyframe positions in n0
+    track: ImuTrack | None
+    anchors: np.ndarray  #: the windows' anchor keyframes
+
+    def R_n0n(self, k: int) -> np.ndarray:
+        return self.frame.R_n0n(self.frame.to_lla(self.ps[k]))
 
 
-def _heading_fn(R_n0n, m_b, decl):
-    def fn(this, values, H):
-        e, J = heading_error(values.atPose3(this.keys()[0]).rotation().matrix(), R_n0n, m_b, decl)
-        if H is not None:
-            H[0] = J
-        return e
-    return fn
+def window_anchors(kf_t: np.ndarray, window_s: float) -> np.ndarray:
+    """The anchor keyframes of the windows: the first keyframe, then each first keyframe at
+    least ``window_s`` after the anchor before."""
+    out, last = [], -np.inf
+    for k, t in enumerate(kf_t):
+        if t - last >= window_s - 1e-9:
+            out.append(k)
+            last = t
+    return np.array(out, int)
 
 
-def _air_fn(R_n0n, tas, rows: int):
-    """Airspeed (``rows`` = 1) or airspeed + zero sideslip (``rows`` = 2)."""
-    def fn(this, values, H):
-        k = this.keys()
-        e, Jp, Jv, Jw = air_error(values.atPose3(k[0]).rotation().matrix(),
-                                  values.atVector(k[1]), values.atVector(k[2]), R_n0n, tas)
-        if H is not None:
-            H[0], H[1], H[2] = Jp[:rows], Jv[:rows], Jw[:rows]
-        return e[:rows]
-    return fn
+def _windows(c: _Ctx, t_s, ok):
+    """``[(k, sample indices)]``: the finite samples inside the keyframe span, by the anchor
+    keyframe ``k`` at or before them."""
+    t_s = np.asarray(t_s, float)
+    idx = np.flatnonzero(ok & (t_s >= c.kf_t[0]) & (t_s <= c.kf_t[-1]))
+    w = np.searchsorted(c.kf_t[c.anchors], t_s[idx], side="right") - 1
+    cuts = np.flatnonzero(np.diff(w)) + 1
+    return [(int(c.anchors[w[g[0]]]), g_idx) for g, g_idx in
+            zip(np.split(np.arange(idx.size), cuts), np.split(idx, cuts)) if g.size]
 
 
-def _baro(log, cfg, kf_t, frame, ps, facs, vals, counters):
-    b = log.baro
-    h0 = float(frame.origin_lla[2])
+def _window(c: _Ctx, kind, keys, k, idx, t_s, z, sigma, decl=0.0) -> AirWindow:
+    dR, dv, dt = c.track.increments(float(c.kf_t[k]), np.asarray(t_s, float)[idx])
+    return AirWindow(kind, keys, idx, dR, dv, dt, z, sigma, c.R_n0n(k),
+                     c.frame.gravity_n0(c.ps[k]), decl, c.cfg.graph_correlated_fraction)
+
+
+def _baro(c: _Ctx, facs, vals, counters, records):
+    b, cfg, kf_t, ps = c.log.baro, c.cfg, c.kf_t, c.ps
+    h0 = float(c.frame.origin_lla[2])
     iso = lambda s: gtsam.noiseModel.Isotropic.Sigma(1, s)
     chain = _Chain(Z, kf_t, lambda key, v: gtsam.PriorFactorDouble(key, v, iso(cfg.baro_bias_sigma0_m)),
-                   lambda a, c, dt: gtsam.BetweenFactorDouble(
-                       a, c, 0.0, iso(cfg.baro_bias_rw_m_per_sqrt_s * np.sqrt(dt))), facs, vals)
+                   lambda a, e, dt: gtsam.BetweenFactorDouble(
+                       a, e, 0.0, iso(cfg.baro_bias_rw_m_per_sqrt_s * np.sqrt(dt))), facs, vals)
     conv = gtsam.BarometricFactor()
     pairs = nearest_samples(b.t, np.isfinite(b.height_m), kf_t, cfg.baro_interval_s,
                             float(np.median(np.diff(b.t))) if len(b) > 1 else 1.0)
     for n, (k, j) in enumerate(pairs):
-        h_k = float(frame.to_lla(ps[k])[2])
+        h_k = float(c.frame.to_lla(ps[k])[2])
         if n == 0:
             chain.start(k, -(float(b.height_m[j]) - h_k))
         sig = max(float(b.sigma_m[j]), cfg.baro_sigma_floor_m)
         p_in = conv.baroOut(h0 + (h_k - (h0 - ps[k][2])) - float(b.height_m[j]))
-        facs[k].append(gtsam.BarometricFactor(X(k), Z(k), p_in, iso(sig)))
+        f = gtsam.BarometricFactor(X(k), Z(k), p_in, iso(sig))
+        facs[k].append(f)
+        records.append(AirRecord("baro", k, f, sigma=sig))
     counters["baro_factors"] = len(pairs)
     counters["baro_skipped"] = int(len(b) - np.isfinite(b.height_m).sum())
 
 
-def _mag(log, cfg, kf_t, frame, ps, facs, counters):
-    m = log.mag
+def _mag(c: _Ctx, facs, counters, records):
+    m, cfg = c.log.mag, c.cfg
     ok = np.isfinite(m.field_b).all(axis=1)
-    o = frame.origin_lla
-    decl = wmm_declination_rad(o[0], o[1], o[2], flight_year(log, cfg.mag_date_year))
+    o = c.frame.origin_lla
+    decl = wmm_declination_rad(o[0], o[1], o[2], flight_year(c.log, cfg.mag_date_year))
     sig = np.radians(cfg.mag_heading_sigma_deg)
-    pairs = nearest_samples(m.t, ok, kf_t, max(cfg.mag_interval_s, cfg.graph_mag_interval_s),
-                            float(np.median(np.diff(m.t))) if len(m) > 1 else 1.0)
-    for k, j in pairs:
-        R_n0n = frame.R_n0n(frame.to_lla(ps[k]))
-        facs[k].append(_custom([X(k)], [sig], _heading_fn(R_n0n, np.array(m.field_b[j]), decl)))
-    counters["mag_factors"] = len(pairs)
+    for k, idx in _windows(c, m.t, ok):
+        w = _window(c, "mag", (X(k),), k, idx, m.t, np.asarray(m.field_b, float)[idx],
+                    np.full((idx.size, 1), sig), decl)
+        records.append(AirRecord("mag", k, w.factor(), w))
+        facs[k].append(records[-1].factor)
+    counters["mag_factors"] = sum(r.sensor == "mag" for r in records)
     counters["mag_skipped"] = int(len(m) - ok.sum())
 
 
-def _airspeed(log, cfg, kf_t, frame, ps, facs, vals, counters):
-    a = log.airspeed
+def _airspeed(c: _Ctx, facs, vals, counters, records):
+    a, cfg = c.log.airspeed, c.cfg
     ok = np.isfinite(a.tas_mps)
     iso = lambda s: gtsam.noiseModel.Isotropic.Sigma(2, s)
-    chain = _Chain(W, kf_t, lambda key, v: gtsam.PriorFactorVector(key, v, iso(cfg.wind_sigma0_mps)),
-                   lambda p, c, dt: gtsam.BetweenFactorVector(
-                       p, c, np.zeros(2), iso(cfg.wind_rw_mps_per_sqrt_s * np.sqrt(dt))),
+    chain = _Chain(W, c.kf_t, lambda key, v: gtsam.PriorFactorVector(key, v, iso(cfg.wind_sigma0_mps)),
+                   lambda p, e, dt: gtsam.BetweenFactorVector(
+                       p, e, np.zeros(2), iso(cfg.wind_rw_mps_per_sqrt_s * np.sqrt(dt))),
                    facs, vals)
-    pairs = nearest_samples(a.t, ok, kf_t, max(cfg.airspeed_interval_s, cfg.graph_airspeed_interval_s),
-                            float(np.median(np.diff(a.t))) if len(a) > 1 else 1.0)
-    rows = 2 if cfg.sideslip else 1
-    if pairs:
-        chain.start(pairs[0][0], np.zeros(2))
-    for k, j in pairs:
-        wk = W(k)
-        R_n0n = frame.R_n0n(frame.to_lla(ps[k]))
-        sig = max(float(a.sigma_mps[j]), cfg.airspeed_sigma_floor_mps)
-        sigmas = [sig, cfg.sideslip_sigma_mps][:rows]
-        facs[k].append(_custom([X(k), V(k), wk], sigmas, _air_fn(R_n0n, float(a.tas_mps[j]), rows)))
-    counters["airspeed_factors"] = len(pairs)
+    groups = _windows(c, a.t, ok)
+    if groups:
+        chain.start(groups[0][0], np.zeros(2))
+    for k, idx in groups:
+        sig = np.maximum(np.asarray(a.sigma_mps, float)[idx], cfg.airspeed_sigma_floor_mps)
+        sigma = np.column_stack([sig, np.full(idx.size, cfg.sideslip_sigma_mps)])
+        w = _window(c, "airspeed", (X(k), V(k), W(k)), k, idx, a.t,
+                    np.asarray(a.tas_mps, float)[idx], sigma[:, :2 if cfg.sideslip else 1])
+        records.append(AirRecord("airspeed", k, w.factor(), w))
+        facs[k].append(records[-1].factor)
+    counters["airspeed_factors"] = sum(r.sensor == "airspeed" for r in records)
     counters["airspeed_skipped"] = int(len(a) - ok.sum())
 
 
-def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps) -> AircraftFactors:
+def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps, seg) -> AircraftFactors:
     """The factors of the fused sensors per keyframe (``ps``: the keyframes' initial positions
-    in n0), the variables they introduce, and their counts."""
+    in n0; ``seg``: the graph's IMU pieces), the variables they introduce, and their counts."""
     K = kf_t.size
-    facs, vals, counters = [[] for _ in range(K)], [gtsam.Values() for _ in range(K)], {}
+    facs, vals, counters, records = [[] for _ in range(K)], [gtsam.Values() for _ in range(K)], {}, []
     used = fused_sensors(log, cfg)
+    track = ImuTrack.from_segments(seg, log.imu.gyro, log.imu.accel) \
+        if {"mag", "airspeed"} & set(used) else None
+    c = _Ctx(log, cfg, kf_t, frame, ps, track, window_anchors(kf_t, cfg.graph_window_s))
     if "baro" in used:
-        _baro(log, cfg, kf_t, frame, ps, facs, vals, counters)
+        _baro(c, facs, vals, counters, records)
     if "mag" in used:
-        _mag(log, cfg, kf_t, frame, ps, facs, counters)
+        _mag(c, facs, counters, records)
     if "airspeed" in used:
-        _airspeed(log, cfg, kf_t, frame, ps, facs, vals, counters)
-    return AircraftFactors(facs, vals, counters)
+        _airspeed(c, facs, vals, counters, records)
+    for s in used:
+        counters[f"{s}_samples"] = sum(r.samples for r in records if r.sensor == s)
+    return AircraftFactors(facs, vals, counters, records)

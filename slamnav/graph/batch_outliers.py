@@ -54,12 +54,19 @@ def too_many_outliers(found: set[int], records) -> str | None:
             "the robust kernel alone weights them; check the GNSS sigmas")
 
 
-def without_fixes(factors_per_kf, records, ks: set[int]) -> gtsam.NonlinearFactorGraph:
-    """The graph of ``factors_per_kf`` without the GNSS factors of keyframes ``ks``."""
+def without_fixes(factors_per_kf, records, ks: set[int], replace: dict | None = None
+                  ) -> gtsam.NonlinearFactorGraph:
+    """The graph of ``factors_per_kf`` without the GNSS factors of keyframes ``ks``, each factor
+    ``f`` with ``id(f)`` in ``replace`` replaced by its value (None: left out; the gated
+    aircraft-sensor factors, :mod:`.aircraft_gate`)."""
     drop = {id(r.factor) for r in records if r.k in ks}
+    replace = replace or {}
     graph = gtsam.NonlinearFactorGraph()
     for fs in factors_per_kf:
         for f in fs:
-            if id(f) not in drop:
-                graph.add(f)
+            if id(f) in drop:
+                continue
+            g = replace.get(id(f), f)
+            if g is not None:
+                graph.add(g)
     return graph

@@ -19,7 +19,7 @@ from ..errors import UnknownEstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
 from ..progress import Progress
 from ..types import FlightLog
-from . import batch as bt
+from . import aircraft_gate as air_gate, batch as bt
 from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
 from .latency import (MAX_PASSES, RETAG_S, fix_latency, latency_keys, latency_profile,
@@ -58,25 +58,35 @@ def batch_landmarks(prob, lmb: LandmarkBuilder | None) -> tuple[gtsam.Values, li
 
 
 def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
-    """``(solution, graph, outlier keyframes)`` after the passes of module batch_outliers: test
-    every fix at the solution, re-solve without the failing ones, until the set is stable. A
-    final set above the plausible share of outliers is a log whose sigmas are wrong, not a
-    fault: then the first solution stays (robust kernel only) with a warning."""
+    """``(solution, graph, outlier keyframes, rejected aircraft samples)`` after the passes of
+    modules batch_outliers and aircraft_gate: test every fix and aircraft-sensor sample at the
+    solution, re-solve without the failing ones, until both sets are stable. A final GNSS set
+    above the plausible share of outliers is a log whose sigmas are wrong, not a fault: then
+    the fixes stay (robust kernel only) with a warning."""
     res0, graph0 = res, graph
     outliers: set[int] = set()
+    air: dict = {}
+    recs, p_air = prob.aircraft_records, prob.aircraft_gate_probability
     for _ in range(_OUTLIER_PASSES):
         found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)
-        if found == outliers:
+        found_air = air_gate.rejected(recs, res, p_air)
+        if found == outliers and air_gate.same(found_air, air):
             break
-        outliers = found
-        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers)
+        outliers, air = found, found_air
+        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers,
+                              air_gate.replacements(recs, air))
         res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
     too_many = too_many_outliers(outliers, prob.gnss_records)
     if too_many:
         log_.warning("%s", too_many)
         prob.warnings.append(too_many)
-        return res0, graph0, set()
-    return res, graph, outliers
+        if not air:
+            return res0, graph0, set(), air
+        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set(),
+                              air_gate.replacements(recs, air))
+        res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
+        outliers = set()
+    return res, graph, outliers, air
 
 
 @dataclass
@@ -108,7 +118,7 @@ class BatchEstimator:
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
             res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
-            res, graph, outliers = _remove_outliers(prob, lm_facs, graph, res, cfg, rep)
+            res, graph, outliers, air = _remove_outliers(prob, lm_facs, graph, res, cfg, rep)
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:  # spinner
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
@@ -150,6 +160,7 @@ class BatchEstimator:
             series.update(lmb.residual_series(res))
         counters = dict(prob.counters, solver_fallbacks=rep.fallbacks, lm_iterations=rep.iterations,
                         gnss_outliers=len(outliers),
+                        **air_gate.counts(prob.aircraft_records, air),
                         gnss_downweighted=downweighted(series),
                         **(lmb.counters if lmb is not None else {}))
         values = {"factorization": rep.factorization, "final_error": rep.final_error,

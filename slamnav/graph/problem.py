@@ -84,6 +84,10 @@ class GraphProblem:
     warnings: list = field(default_factory=list)
     #: per fix of ``gnss``: its latency segment (:mod:`.latency`), when the latency is estimated
     latency_segments: np.ndarray | None = None
+    #: the aircraft-sensor factors (:class:`~.aircraft_factors.AirRecord`), for the batch's gate
+    aircraft_records: list = field(default_factory=list)
+    #: chi-square probability of that gate (``aircraft.gate_probability``; 0: no gate)
+    aircraft_gate_probability: float = 0.0
 
     @property
     def n(self) -> int:
@@ -262,10 +266,11 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
     return values
 
 
-def _add_aircraft(log, aircraft, kf_t, frame, ps, facs, extra_values, counters) -> list:
-    """Append the aircraft-sensor factors to ``facs``; returns the per-keyframe extra values."""
+def _add_aircraft(log, aircraft, kf_t, frame, ps, seg, facs, extra_values, counters):
+    """Append the aircraft-sensor factors to ``facs``; returns the per-keyframe extra values and
+    the factors' records (:class:`~.aircraft_factors.AirRecord`)."""
     from .aircraft_factors import aircraft_factors
-    air = aircraft_factors(log, aircraft, kf_t, frame, ps)
+    air = aircraft_factors(log, aircraft, kf_t, frame, ps, seg)
     for k, fl in enumerate(air.factors):
         facs[k].extend(fl)
     if any(v.size() for v in air.values):
@@ -273,7 +278,7 @@ def _add_aircraft(log, aircraft, kf_t, frame, ps, facs, extra_values, counters) 
         for k, v in enumerate(air.values):
             extra_values[k].insert(v)
     counters.update(air.counters)
-    return extra_values
+    return extra_values, air.records
 
 
 def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
@@ -434,8 +439,10 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         n_vel += len(recs) - 1
     counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+    air_records: list = []
     if aircraft is not None:
-        extra_values = _add_aircraft(log, aircraft, kf_t, frame, ps, facs, extra_values, counters)
+        extra_values, air_records = _add_aircraft(log, aircraft, kf_t, frame, ps, seg, facs,
+                                                  extra_values, counters)
     stills = ()
     if cfg.standstill_factors:
         still_f, stills, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,
@@ -449,4 +456,6 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                         factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
                         gnss_records=records, counters=counters, events=events,
                         extra_values=extra_values, warnings=warnings, latency_segments=lat_seg,
+                        aircraft_records=air_records, aircraft_gate_probability=(
+                            aircraft.gate_probability if aircraft is not None else 0.0),
                         standstills=tuple((s.t_start, s.t_end) for s in stills))
