@@ -1,13 +1,12 @@
-"""A minimal ArduPilot DataFlash (``.bin``) writer for the tests: pymavlink reads DataFlash logs
-(``DFReader``) but has no writer (its tools only copy messages of existing logs).
+"""An ArduPilot DataFlash (``.bin``) writer for the tests, on pymavlink's own encoder.
 
-The format (ArduPilot ``AP_Logger``, the layout ``pymavlink/DFReader.py`` parses): every message
-is ``0xA3 0x95 <type byte>`` then its fields, little-endian, packed as its ``FMT`` message
-declares; ``FMT`` itself is type 128: ``Type`` (B), ``Length`` (B, whole message with its three
-header bytes), ``Name`` (char[4]), ``Format`` (char[16]), ``Columns`` (char[64]). Format letters
-(pymavlink's FORMAT_TO_STRUCT): ``Q`` uint64, ``B`` uint8, ``I`` uint32, ``H`` uint16, ``h``
-int16, ``f`` float, ``N`` char[16], ``c``/``C`` int16/uint16 x 0.01, ``L`` int32 x 1e-7 (deg),
-``e`` int32 x 0.01. Values are given in physical units and scaled here.
+pymavlink (2.4.50, checked in the installed package) has no DataFlash writer API: ``DFReader``
+reads logs, and its tools (``mavlogdump.py``, ``mavfixtimedrift.py``) write ``.bin`` files only
+by re-serialising messages of a log they read, with ``DFMessage.get_msgbuf()``. That encoder is
+used here: each message type is a ``DFFormat`` (pymavlink's format letters, scales and struct
+layout, ``FORMAT_TO_STRUCT``), each row a ``DFMessage`` in physical units, serialised by
+``get_msgbuf`` (header ``0xA3 0x95 <type>``, then the fields as the ``FMT`` declares; ``FMT``
+itself is type 128). This file only chooses the messages and their columns.
 """
 
 from __future__ import annotations
@@ -15,11 +14,10 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-HEAD = b"\xa3\x95"
+from pymavlink.DFReader import DFFormat, DFMessage
+
 FMT_TYPE = 0x80
-_STRUCT = {"Q": ("Q", None), "B": ("B", None), "I": ("I", None), "H": ("H", None),
-           "h": ("h", None), "f": ("f", None), "N": ("16s", None), "c": ("h", 0.01),
-           "C": ("H", 0.01), "L": ("i", 1e-7), "e": ("i", 0.01)}
+_FMT = DFFormat(FMT_TYPE, "FMT", 89, "BBnNZ", "Type,Length,Name,Format,Columns")
 
 #: name -> (format letters, comma-separated columns): subsets of ArduPilot 4.x messages
 MESSAGES = {
@@ -36,36 +34,27 @@ MESSAGES = {
 }
 
 
-def _pack(fmt: str, values) -> bytes:
-    out = []
-    for letter, v in zip(fmt, values):
-        code, scale = _STRUCT[letter]
-        if letter == "N":
-            v = str(v).encode()
-        elif scale is not None:
-            v = int(round(v / scale))
-        elif code in "QBIHh":
-            v = int(v)
-        out.append(struct.pack("<" + code, v))
-    return b"".join(out)
-
-
-def _length(fmt: str) -> int:
-    return 3 + struct.calcsize("<" + "".join(_STRUCT[c][0] for c in fmt))
+def _encode(fmt: DFFormat, values) -> bytes:
+    """One message in physical units (pymavlink scales the ``c``/``C``/``L``/``e`` fields)."""
+    buf = DFMessage(fmt, [v.encode() if isinstance(v, str) else v for v in values], False,
+                    None).get_msgbuf()
+    if buf is None:
+        raise ValueError(f"pymavlink could not encode {fmt.name} {values!r}")
+    return buf
 
 
 def write_dataflash(path: str | Path, rows: list[tuple[str, tuple]]) -> Path:
     """``rows``: (message name, values in the column order of :data:`MESSAGES`), in log order;
     the FMT messages of the names used are written first."""
     used = list(dict.fromkeys(name for name, _ in rows))
-    ids = {name: 130 + k for k, name in enumerate(used)}
-    out = bytearray()
-    for name in used:
-        fmt, cols = MESSAGES[name]
-        out += HEAD + bytes([FMT_TYPE]) + struct.pack(
-            "<BB4s16s64s", ids[name], _length(fmt), name.encode(), fmt.encode(), cols.encode())
+    fmts, out = {}, bytearray()
+    for k, name in enumerate(used):
+        letters, cols = MESSAGES[name]
+        probe = DFFormat(130 + k, name, 0, letters, cols)
+        fmts[name] = DFFormat(130 + k, name, 3 + struct.calcsize(probe.msg_struct), letters, cols)
+        out += _encode(_FMT, (fmts[name].type, fmts[name].len, name, letters, cols))
     for name, values in rows:
-        out += HEAD + bytes([ids[name]]) + _pack(MESSAGES[name][0], values)
+        out += _encode(fmts[name], values)
     p = Path(path)
     p.write_bytes(bytes(out))
     return p
