@@ -4,25 +4,23 @@ short GNSS denial smoothed with and without the sensors."""
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import gtsam
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from slamnav import geo
 from slamnav.config import SlamnavConfig
 from slamnav.eval.denial import denial_maxima
 from slamnav.frames import euler_to_dcm, quat_to_euler
-from scipy.spatial.transform import Rotation
-
 from slamnav.graph.air_window import AirWindow, ImuTrack, window_cov
 from slamnav.graph.aircraft_errors import heading_error
-from slamnav.graph.keyframes import split_imu
 from slamnav.graph.estimator import make_estimator
+from slamnav.graph.keyframes import split_imu
 from slamnav.graph.tangent import TangentFrame
-from slamnav.resources import shipped_path
 from slamnav.sensor_selection import without_sensors
+
+from aircraft_kit import short_denial as _short_denial
 
 R_N0N = TangentFrame(np.radians([47.4, 8.5, 0.0]) * np.array([1, 1, 0]) + [0, 0, 600.0]).R_n0n(
     np.array([np.radians(47.41), np.radians(8.52), 650.0]))
@@ -153,14 +151,6 @@ def test_barometric_factor_holds_height_plus_offset():
     assert f.unwhitenedError(v)[0] == pytest.approx(0.0, abs=1e-8)
     v.update(2, -b + 0.5)
     assert f.unwhitenedError(v)[0] == pytest.approx(0.5, abs=1e-8)
-
-
-@lru_cache(maxsize=1)
-def _short_denial():
-    from slamnav.sim import loads_scenario, simulate
-    txt = shipped_path("gnss_denied.toml").read_text().replace(
-        "outages = [[200.0, 380.05]]", "outages = [[60.0, 120.0]]")
-    return simulate(loads_scenario(txt), seed=1, duration_s=120.0)
 
 
 def test_fixed_lag_takes_the_aircraft_factors():

@@ -8,27 +8,18 @@ import dataclasses
 from functools import lru_cache
 
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from slamnav.config import SlamnavConfig
 from slamnav.eval.denial import denial_maxima
 from slamnav.graph.estimator import make_estimator
-from slamnav.resources import shipped_path
 from slamnav.types import AirspeedSamples, BaroSamples, MagSamples
 
-DENIAL = (60.0, 120.0)
+from aircraft_kit import DENIAL, short_denial as _log
+
 BARO_STEP = (80.0, 82.0)  #: +50 m
 MAG_SPIKE = (95.0, 96.0)  #: the field turned 60 deg about the body z axis
 AIR_STEP = (105.0, 107.0)  #: +8 m/s
-
-
-@lru_cache(maxsize=1)
-def _log():
-    from slamnav.sim import loads_scenario, simulate
-    txt = shipped_path("gnss_denied.toml").read_text().replace(
-        "outages = [[200.0, 380.05]]", "outages = [[60.0, 120.0]]")
-    return simulate(loads_scenario(txt), seed=1, duration_s=120.0)
 
 
 def _inside(t, span):
