@@ -11,7 +11,8 @@
 - **magnetic heading** (the tilt-compensated heading at the current estimate) and **airspeed +
   zero sideslip** (wind variables ``w_k``, N/E, one per keyframe, chained likewise): every sample,
   one stacked ``gtsam.CustomFactor`` per sensor and window of ``aircraft.graph_window_s``
-  (:mod:`.air_window`).
+  (:mod:`.air_window`), on the variables of the window's anchor keyframe, listed at the
+  keyframe of its last sample (the online solvers add it when all its samples have come).
 
 Each factor is kept with its :class:`AirRecord` so that the batch's gate
 (:mod:`.aircraft_gate`) can test its samples at the solution and rebuild it without the bad ones.
@@ -44,8 +45,8 @@ def W(j: int) -> int:
 
 @dataclass(frozen=True)
 class AirRecord:
-    """One aircraft-sensor factor: its sensor, keyframe, the gtsam factor, and either the
-    window of samples it stacks (mag, airspeed) or the baro sample's sigma (m)."""
+    """One aircraft-sensor factor: its sensor, keyframe (a window's anchor), the gtsam factor,
+    and either the window of samples it stacks (mag, airspeed) or the baro sample's sigma (m)."""
 
     sensor: str  #: "baro" | "mag" | "airspeed"
     k: int
@@ -116,6 +117,11 @@ class _Ctx:
     def R_n0n(self, k: int) -> np.ndarray:
         return self.frame.R_n0n(self.frame.to_lla(self.ps[k]))
 
+    def due(self, t_last: float) -> int:
+        """The keyframe a window factor belongs to: the first at or after its last sample, so
+        that the online solvers add it when all its samples have come (causal)."""
+        return int(min(np.searchsorted(self.kf_t, t_last - 1e-9), self.kf_t.size - 1))
+
 
 def window_anchors(kf_t: np.ndarray, window_s: float) -> np.ndarray:
     """The anchor keyframes of the windows: the first keyframe, then each first keyframe at
@@ -178,7 +184,7 @@ def _mag(c: _Ctx, facs, counters, records):
         w = _window(c, "mag", (X(k),), k, idx, m.t, np.asarray(m.field_b, float)[idx],
                     np.full((idx.size, 1), sig), decl)
         records.append(AirRecord("mag", k, w.factor(), w))
-        facs[k].append(records[-1].factor)
+        facs[c.due(float(m.t[idx[-1]]))].append(records[-1].factor)
     counters["mag_factors"] = sum(r.sensor == "mag" for r in records)
     counters["mag_skipped"] = int(len(m) - ok.sum())
 
@@ -200,7 +206,7 @@ def _airspeed(c: _Ctx, facs, vals, counters, records):
         w = _window(c, "airspeed", (X(k), V(k), W(k)), k, idx, a.t,
                     np.asarray(a.tas_mps, float)[idx], sigma[:, :2 if cfg.sideslip else 1])
         records.append(AirRecord("airspeed", k, w.factor(), w))
-        facs[k].append(records[-1].factor)
+        facs[c.due(float(a.t[idx[-1]]))].append(records[-1].factor)
     counters["airspeed_factors"] = sum(r.sensor == "airspeed" for r in records)
     counters["airspeed_skipped"] = int(len(a) - ok.sum())
 
