@@ -211,15 +211,17 @@ def _airspeed(c: _Ctx, facs, vals, counters, records):
     counters["airspeed_skipped"] = int(len(a) - ok.sum())
 
 
-def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps, seg) -> AircraftFactors:
+def aircraft_factors(log, cfg: AircraftConfig, kf_t, frame, ps, seg,
+                     max_window_s: float = np.inf) -> AircraftFactors:
     """The factors of the fused sensors per keyframe (``ps``: the keyframes' initial positions
-    in n0; ``seg``: the graph's IMU pieces), the variables they introduce, and their counts."""
+    in n0; ``seg``: the graph's IMU pieces), the variables they introduce, and their counts.
+    The windows span ``min(cfg.graph_window_s, max_window_s)``."""
     K = kf_t.size
     facs, vals, counters, records = [[] for _ in range(K)], [gtsam.Values() for _ in range(K)], {}, []
     used = fused_sensors(log, cfg)
     track = ImuTrack.from_segments(seg, log.imu.gyro, log.imu.accel) \
         if {"mag", "airspeed"} & set(used) else None
-    c = _Ctx(log, cfg, kf_t, frame, ps, track, window_anchors(kf_t, cfg.graph_window_s))
+    c = _Ctx(log, cfg, kf_t, frame, ps, track, window_anchors(kf_t, min(cfg.graph_window_s, max_window_s)))
     if "baro" in used:
         _baro(c, facs, vals, counters, records)
     if "mag" in used:

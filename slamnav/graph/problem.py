@@ -266,11 +266,15 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, cfg
     return values
 
 
-def _add_aircraft(log, aircraft, kf_t, frame, ps, seg, facs, extra_values, counters):
+def _add_aircraft(log, aircraft, cfg, kf_t, frame, ps, seg, facs, extra_values, counters):
     """Append the aircraft-sensor factors to ``facs``; returns the per-keyframe extra values and
-    the factors' records (:class:`~.aircraft_factors.AirRecord`)."""
+    the factors' records (:class:`~.aircraft_factors.AirRecord`). A window factor reaches back
+    from its last sample's keyframe to its anchor (up to a window and a keyframe interval), so
+    the windows are kept within half the fixed-lag smoother's lag less a keyframe interval:
+    the anchor is still in the smoother when the factor comes."""
     from .aircraft_factors import aircraft_factors
-    air = aircraft_factors(log, aircraft, kf_t, frame, ps, seg)
+    max_window = max(0.5 * (cfg.fixed_lag_s - cfg.keyframe_dt_s), 1e-3)
+    air = aircraft_factors(log, aircraft, kf_t, frame, ps, seg, max_window)
     for k, fl in enumerate(air.factors):
         facs[k].extend(fl)
     if any(v.size() for v in air.values):
@@ -441,7 +445,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
                 "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
     air_records: list = []
     if aircraft is not None:
-        extra_values, air_records = _add_aircraft(log, aircraft, kf_t, frame, ps, seg, facs,
+        extra_values, air_records = _add_aircraft(log, aircraft, cfg, kf_t, frame, ps, seg, facs,
                                                   extra_values, counters)
     stills = ()
     if cfg.standstill_factors:

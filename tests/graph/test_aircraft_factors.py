@@ -4,6 +4,8 @@ short GNSS denial smoothed with and without the sensors."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import gtsam
 import numpy as np
 import pytest
@@ -153,11 +155,20 @@ def test_barometric_factor_holds_height_plus_offset():
     assert f.unwhitenedError(v)[0] == pytest.approx(0.5, abs=1e-8)
 
 
-def test_fixed_lag_takes_the_aircraft_factors():
+@pytest.mark.parametrize("lag_s", [5.0, 1.0])
+def test_fixed_lag_takes_the_aircraft_factors(lag_s):
+    """The default lag, and a lag shorter than a window plus a keyframe interval: the windows
+    shrink so that their anchor is still in the smoother when they come."""
     log = _short_denial()
-    res = make_estimator("fixed-lag").run(log.without_truth(), SlamnavConfig())
+    cfg = SlamnavConfig()
+    cfg = dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, fixed_lag_s=lag_s))
+    res = make_estimator("fixed-lag").run(log.without_truth(), cfg)
     c = res.diagnostics.counters
-    assert c["baro_factors"] > 250 and c["airspeed_factors"] > 50
+    assert c["baro_factors"] > 250 and c["mag_samples"] >= 25 * 119
+    # windows of at least min(1 s, (lag - keyframe_dt) / 2), from keyframe to keyframe (every
+    # 0.4 s with GNSS, every 0.25 s in the denial): 1.2 s then 1 s (50 + 60 windows), or for
+    # 0.375 s: 0.4 s then 0.5 s (150 + 120)
+    assert c["mag_factors"] == pytest.approx(110 if lag_s == 5.0 else 270, rel=0.03)
     m = denial_maxima(res.trajectory, log.truth, 60.0, 120.0)
     assert m.vertical_m < 1.0
 
