@@ -165,3 +165,44 @@ def test_warning_of_an_estimator_reaches_run_json(walk_dir, tmp_path):
     w = [x for x in run["warnings"] if "iteration limit (2) before converging" in x]
     assert len(w) == 1 and "\n" not in w[0]
     assert "warning: Levenberg-Marquardt stopped at its iteration limit (2)" in r.stderr
+
+
+@pytest.fixture()
+def small_disk(tmp_path):
+    """A 32 MB tmpfs mounted at tmp_path/disk: a real file system that fills up (ENOSPC).
+    Mounting needs the privilege to; where it is missing the test says so and is skipped (the
+    RLIMIT_FSIZE tests above cover the same code path with EFBIG)."""
+    import shutil
+    import subprocess
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if shutil.which("mount") is None or subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=32m", "tmpfs", str(disk)],
+            capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN)")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+def _fill(disk, leave_bytes: int) -> None:
+    """Fill the file system of ``disk`` up to ``leave_bytes`` of free space."""
+    import os
+    st = os.statvfs(disk)
+    free = st.f_bavail * st.f_frsize
+    with open(disk / "filler", "wb") as f:
+        f.write(b"\0" * max(free - leave_bytes, 0))
+
+
+@pytest.mark.parametrize("leave_bytes", [64_000, 400_000])
+def test_no_space_left_keeps_the_previous_run(walk_dir, small_disk, leave_bytes):
+    r = slamnav("run", walk_dir / "flight.toml", "-e", "ekf", "--out", "out", cwd=small_disk)
+    assert r.returncode == 0, r.stderr
+    out = small_disk / "out"
+    before = folder_digest(out)
+    _fill(small_disk, leave_bytes)
+    r = slamnav("run", walk_dir / "flight.toml", "-e", "isam2", "--out", "out", cwd=small_disk)
+    assert_one_line_error(r, f"{out}: cannot write: No space left on device")
+    assert folder_digest(out) == before and assert_complete(out)["estimator"] == "ekf"
+    assert not temp_files(small_disk)
