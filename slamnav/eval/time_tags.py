@@ -13,14 +13,22 @@ before the run), which needs the jump to stand out of one interval's noise: a 0.
 40 m/s with 1.5 m fixes does not, but its step in the apparent latency, averaged over 5 s of
 fixes, does. It needs motion (``MIN_SPEED_MPS``); a jump during a standstill shows when the
 vehicle moves again, if the trajectory has not absorbed it by then. Correcting the step needs
-the estimated latency (``graph.estimate_gnss_latency``)."""
+the estimated latency (``graph.estimate_gnss_latency``).
+
+A second test looks at each interval between two fixes, as ``ins.gnss_timing`` does, but with the
+estimate's velocity integrated over the interval as the path in place of the mean Doppler
+velocity: the inertial velocity follows a walker's steps and a vehicle's turns inside the
+interval, which the mean of two Doppler velocities misses (a 0.6 m/s swing in 0.25 s is 4 cm of
+path, as large as a 0.2 s jump at walking speed). The interval that ends at the first late fix is
+predicted before that fix is used, so even a filter that follows the late fixes within a second
+shows the jump there."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..geo import lla_diff_to_ned, ned_offset_to_lla
-from ..ins.gnss_timing import MIN_SPEED_MPS, TimeTagJumps
+from ..ins.gnss_timing import MIN_SPEED_MPS, TimeTagJumps, interval_jumps
 from ..types import GnssFixes, Trajectory
 from .align import interpolate_trajectory
 
@@ -28,6 +36,7 @@ WINDOW_S = 5.0
 MIN_STEP_S = 0.05  #: reported from this size of apparent step (s; the estimate absorbs part of a jump) ...
 STEP_SIGMAS = 6.0  #: ... and this many sigmas of the two medians' difference
 MIN_FIXES = 5  #: per side
+MAX_LATENCY_S = 1.0  #: the largest latency the interval test models (``_latency_before``)
 
 
 def apparent_latency(tr: Trajectory, gnss: GnssFixes, lever_arm_b) -> tuple[np.ndarray, ...]:
@@ -76,9 +85,82 @@ def latency_steps(t: np.ndarray, tau: np.ndarray, sigma: np.ndarray) -> TimeTagJ
     return TimeTagJumps(t=t[keep], jump_s=step[keep])
 
 
+def _cumulative_path(tr: Trajectory) -> np.ndarray:
+    """(N, 3) the estimate's velocity integrated from its first epoch (trapezoids, m, NED)."""
+    dt = np.diff(tr.t)[:, None]
+    return np.vstack([np.zeros(3), np.cumsum(0.5 * dt * (tr.vel_n[1:] + tr.vel_n[:-1]), axis=0)])
+
+
+def estimated_path_jumps(tr: Trajectory, gnss: GnssFixes, lever_arm_b) -> TimeTagJumps:
+    """Time-tag jumps of consecutive fixes inside ``tr`` against the antenna path the estimate
+    says was travelled over each tagged interval (its velocity integrated, plus the turn of the
+    lever arm). The path's sigma along the track: the estimate's velocity sigma (or, without
+    one, the fixes' Doppler sigma) over the interval."""
+    m = (gnss.t >= tr.t[0]) & (gnss.t <= tr.t[-1])
+    g = gnss.select(m)
+    if len(g) < 2:
+        return TimeTagJumps(np.zeros(0), np.zeros(0))
+    C = _cumulative_path(tr)
+    Ct = np.column_stack([np.interp(g.t, tr.t, C[:, k]) for k in range(3)])
+    est = interpolate_trajectory(tr, g.t)
+    arm_n = np.einsum("kij,j->ki", est.R_nb, np.asarray(lever_arm_b, float))
+    path = np.diff(Ct, axis=0) + np.diff(arm_n, axis=0)
+    v_end = est.vel_n[1:]
+    dv = np.diff(est.vel_n, axis=0)
+    r = path - lla_diff_to_ned(g.lla[1:], g.lla[:-1])
+    sig_p = np.sqrt(np.sum(g.pos_sigma_n[1:] ** 2 + g.pos_sigma_n[:-1] ** 2, axis=1))
+    lat, lat_sigma = _latency_before(g.t[1:], r, dv, sig_p)
+    sv = _interval_velocity_sigma(tr, g)
+    s2 = np.sum(v_end * v_end, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sig_v = np.sqrt(np.sum(v_end * v_end * sv ** 2, axis=1) / s2)
+    sig_path = np.hypot(sig_v * np.diff(g.t), lat_sigma * np.linalg.norm(dv, axis=1))
+    return interval_jumps(g, path - lat[:, None] * dv, v_end, sig_path)
+
+
+def _latency_before(t: np.ndarray, r: np.ndarray, dv: np.ndarray, sig_p: np.ndarray):
+    """Per interval, the fixes' latency ``L`` (s) fitted over the intervals of the ``WINDOW_S``
+    before it, and its 1-sigma. A latency makes the fixes lag the path by ``L dv`` over an
+    interval whose velocity changes by ``dv`` (a walker's steps, a turn): least squares of
+    ``r = L dv`` there, without the intervals a jump or a spike dominates (``|r|`` beyond
+    ``MAX_LATENCY_S |dv|`` and ``STEP_SIGMAS`` of the fixes' noise)."""
+    good = np.all(np.isfinite(r), axis=1) & np.all(np.isfinite(dv), axis=1)
+    good &= np.linalg.norm(r, axis=1) <= MAX_LATENCY_S * np.linalg.norm(dv, axis=1) + STEP_SIGMAS * sig_p
+    rv = np.where(good, np.sum(np.where(good[:, None], r * dv, 0.0), axis=1), 0.0)
+    vv = np.where(good, np.sum(np.where(good[:, None], dv * dv, 0.0), axis=1), 0.0)
+    ww = np.where(good, sig_p ** 2 * vv, 0.0)
+    c_rv, c_vv, c_ww = (np.r_[0.0, np.cumsum(a)] for a in (rv, vv, ww))
+    lo = np.searchsorted(t, t - WINDOW_S, side="left")
+    i = np.arange(t.size)
+    den = c_vv[i] - c_vv[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lat = np.where(den > 0, (c_rv[i] - c_rv[lo]) / den, 0.0)
+        sigma = np.where(den > 0, np.sqrt(np.maximum(c_ww[i] - c_ww[lo], 0.0)) / den, 0.0)
+    return lat, sigma
+
+
+def _interval_velocity_sigma(tr: Trajectory, g: GnssFixes) -> np.ndarray:
+    """(J-1, 3) the largest velocity 1-sigma of the estimate over each interval between fixes
+    (the prior before an update, a start before the heading is known), or without estimate
+    sigmas the larger Doppler sigma of the two fixes."""
+    if tr.vel_sigma_n is None:
+        return np.maximum(g.vel_sigma_n[1:], g.vel_sigma_n[:-1])
+    i0 = np.searchsorted(tr.t, g.t[:-1], side="left")
+    i1 = np.maximum(np.searchsorted(tr.t, g.t[1:], side="right"), i0 + 1)
+    return np.array([tr.vel_sigma_n[a:b].max(axis=0) for a, b in zip(i0, i1)]).reshape(-1, 3)
+
+
 def residual_step_warning(tr: Trajectory, gnss: GnssFixes | None, lever_arm_b) -> str | None:
-    """One line for run.json when the fixes' apparent latency against ``tr`` steps, else None."""
-    if gnss is None or len(gnss) < 2 * MIN_FIXES:
+    """One line for run.json when the fixes' tags jump against ``tr`` (an interval's path, or a
+    step of the apparent latency), else None."""
+    if gnss is None or len(gnss) < 2:
+        return None
+    j = estimated_path_jumps(tr, gnss, lever_arm_b)
+    if j.t.size:  # the first is the onset; an estimate that followed the late fixes adds more
+        return (f"GNSS time tags: {j.t.size} apparent jump(s) of the tags against the estimated motion "
+                f"between fixes, the first {j.jump_s[0]:+.3f} s at t={j.t[0]:.3f} s (a receiver clock "
+                f"jump?); [graph] estimate_gnss_latency = true with the batch estimator corrects it")
+    if len(gnss) < 2 * MIN_FIXES:
         return None
     j = latency_steps(*apparent_latency(tr, gnss, lever_arm_b))
     if j.t.size == 0:

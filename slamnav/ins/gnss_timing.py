@@ -41,31 +41,47 @@ def time_tag_jumps(g: GnssFixes | None) -> TimeTagJumps:
     if g is None or len(g) < 2:
         return TimeTagJumps(np.zeros(0), np.zeros(0))
     dt = np.diff(g.t)
-    dp = lla_diff_to_ned(g.lla[1:], g.lla[:-1])
     v = 0.5 * (g.vel_n[1:] + g.vel_n[:-1])  # NaN where a fix has no velocity
     speed2 = np.sum(v * v, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        tau = dt - np.sum(dp * v, axis=1) / speed2
-        speed = np.sqrt(speed2)
         u2 = v * v / speed2[:, None]  # squared direction cosines of the track
-        sig_p = np.sqrt(np.sum(u2 * (g.pos_sigma_n[1:] ** 2 + g.pos_sigma_n[:-1] ** 2), axis=1))
         sig_v = np.sqrt(np.sum(u2 * (g.vel_sigma_n[1:] ** 2 + g.vel_sigma_n[:-1] ** 2), axis=1) / 4.0)
+        dp = lla_diff_to_ned(g.lla[1:], g.lla[:-1])
+        dt_m = np.clip(dt - (dt - np.sum(dp * v, axis=1) / speed2), 0.0, dt)
         # the mean of the end velocities misses the path when the velocity changes unevenly
         # inside the interval (a walker's steps and turns): up to |dv| dt / 4
         # over the time that really passed (the motion's, not the tags')
-        dt_m = np.clip(dt - tau, 0.0, dt)
         sig_m = np.linalg.norm(g.vel_n[1:] - g.vel_n[:-1], axis=1) * dt_m / 4.0
-        sig_tau = np.sqrt(sig_p ** 2 + (sig_v * dt_m) ** 2 + sig_m ** 2) / speed
+    return interval_jumps(g, v * dt[:, None], v, np.sqrt((sig_v * dt_m) ** 2 + sig_m ** 2))
+
+
+def interval_jumps(g: GnssFixes, path_n: np.ndarray, v_n: np.ndarray,
+                   sig_path_m: np.ndarray) -> TimeTagJumps:
+    """The jumps of the tags of ``g`` against a predicted path: ``path_n[j]`` the displacement
+    (m, NED) over the tagged interval from fix ``j`` to ``j+1``, ``v_n[j]`` the velocity at its
+    end (the along-track direction and speed), ``sig_path_m[j]`` the path's 1-sigma along the
+    track. A jump ``tau`` shortens the true interval: the fixes' displacement falls ``v tau``
+    short of the path. NaN in the path or velocity: no test on that interval."""
+    dt = np.diff(g.t)
+    dp = lla_diff_to_ned(g.lla[1:], g.lla[:-1])
+    speed2 = np.sum(v_n * v_n, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = path_n - dp  # the path the fixes miss: v tau along the track for a jump
+        tau = np.sum(r * v_n, axis=1) / speed2
+        speed = np.sqrt(speed2)
+        u2 = v_n * v_n / speed2[:, None]
+        sig_p = np.sqrt(np.sum(u2 * (g.pos_sigma_n[1:] ** 2 + g.pos_sigma_n[:-1] ** 2), axis=1))
+        sig_tau = np.sqrt(sig_p ** 2 + sig_path_m ** 2) / speed
         dt_true = dt - tau  # the time the motion says passed
-        ok = (speed >= MIN_SPEED_MPS) & (dt <= MAX_INTERVAL_S) & np.isfinite(tau)
+        ok = (speed >= MIN_SPEED_MPS) & (dt <= MAX_INTERVAL_S) & np.isfinite(tau) & np.isfinite(sig_tau)
         ok &= (dt_true > -SIGMAS * sig_tau) & (dt_true <= MAX_INTERVAL_S)
         jump = ok & (np.abs(tau) >= MIN_JUMP_S) & (np.abs(tau) > SIGMAS * sig_tau)
         # a position spike is not a clock jump: it also moves the fix across the track, and
         # the neighbouring interval undoes it (tau_j + tau_j+-1 ~ 0); a jump leaves them clean
-        along = np.sum(dp * v, axis=1)[:, None] / speed2[:, None] * v
-        cross = np.linalg.norm(dp - along, axis=1)
+        cross = np.linalg.norm(r - tau[:, None] * v_n, axis=1)
         jump &= cross <= np.maximum(0.5 * speed * np.abs(tau), SIGMAS * sig_p)
-        tau0 = np.where(ok, tau, 0.0)
+        # (the interval out of a spike undoes it even where its own tau is no possible interval)
+        tau0 = np.where(np.isfinite(tau) & (speed >= MIN_SPEED_MPS) & (dt <= MAX_INTERVAL_S), tau, 0.0)
         for other in (np.r_[tau0[1:], 0.0], np.r_[0.0, tau0[:-1]]):  # next and previous interval
             jump &= np.abs(tau + other) > 0.5 * np.abs(tau)
     return TimeTagJumps(t=np.asarray(g.t[1:][jump]), jump_s=tau[jump])

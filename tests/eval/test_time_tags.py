@@ -82,3 +82,62 @@ def test_the_run_warns_of_a_clock_jump_the_fixes_alone_do_not_show(tmp_path):
     assert any("apparent latency against the estimate steps" in w for w in warn), warn
     clean = json.loads((tmp_path / "clean" / "run.json").read_text())["warnings"]
     assert not any("GNSS time tags" in w for w in clean), clean
+
+
+@pytest.fixture(scope="module")
+def walk_ekf():
+    """The real walk log (RTK 1 cm fixes at 4 Hz, a walker's 0.5 m/s velocity swings between
+    fixes) and its clean ekf trajectory."""
+    from slamnav.config import default_config
+    from slamnav.estimator import get_estimator
+    from slamnav.io.manifest import load_manifest
+    from slamnav.resources import walk_manifest
+    lg = load_manifest(walk_manifest())
+    return lg, get_estimator("ekf").run(lg, default_config()).trajectory
+
+
+@pytest.mark.parametrize("t_jump, tau", [(48.999, 0.2), (50.499, 0.2), (75.499, 0.2), (75.499, -0.2)])
+def test_a_walkers_clock_jump_the_doppler_check_misses_shows_against_the_estimated_path(
+        walk_ekf, t_jump, tau):
+    """Where the walker's velocity swings inside the jump's interval, the mean of the two Doppler
+    velocities misses the path by as much as the jump; the estimate's velocity follows it."""
+    from slamnav.eval.time_tags import estimated_path_jumps
+    from slamnav.ins.gnss_timing import time_tag_jumps
+    lg, tr = walk_ekf
+    g = shift_gnss_time(lg.gnss, t_jump, tau)
+    assert time_tag_jumps(g).t.size == 0
+    j = estimated_path_jumps(tr, g, lg.meta.lever_arm_b)
+    first_late = g.t[np.searchsorted(lg.gnss.t, t_jump)]
+    assert j.t.size == 1 and j.t[0] == pytest.approx(first_late)
+    assert j.jump_s[0] == pytest.approx(tau, abs=0.05)
+
+
+def test_a_constant_latency_or_spikes_are_no_jump_against_the_estimated_path(walk_ekf):
+    """All fixes 0.2 s late (a latency, not a jump: the fixes lag the path by L dv where the
+    velocity changes) and 25 m spikes: no jump."""
+    from slamnav.eval.time_tags import estimated_path_jumps
+    lg, tr = walk_ekf
+    for g in (lg.gnss, shift_gnss_time(lg.gnss, lg.gnss.t[0], 0.2), shift_gnss_time(lg.gnss, lg.gnss.t[0], -0.2),
+              random_spikes(lg.gnss, np.random.default_rng(4), 10, 25.0, np.arange(60, 420))[0]):
+        assert estimated_path_jumps(tr, g, lg.meta.lever_arm_b).t.size == 0
+
+
+def test_the_walk_run_warns_of_a_clock_jump_while_walking(tmp_path):
+    """The pipeline, ekf re-run on the jumped fixes (it follows them within a second, and its
+    velocity is off while it does, so later intervals are flagged too): run.json names the
+    onset, the first late fix."""
+    import json
+
+    from slamnav.config import default_config
+    from slamnav.io.manifest import load_manifest
+    from slamnav.pipeline import run_log_to_dir
+    from slamnav.resources import walk_manifest
+    lg = load_manifest(walk_manifest())
+    g = shift_gnss_time(lg.gnss, 50.499, 0.2)
+    run_log_to_dir(lg.replace(gnss=g), "ekf", tmp_path / "jump", default_config())
+    warn = json.loads((tmp_path / "jump" / "run.json").read_text())["warnings"]
+    hits = [w for w in warn if "against the estimated motion between fixes" in w]
+    assert hits, warn
+    first = re.search(r"the first ([-+0-9.]+) s at t=([0-9.]+) s", hits[0])
+    assert float(first.group(1)) == pytest.approx(0.2, abs=0.05)
+    assert float(first.group(2)) == pytest.approx(50.499 + 0.2)  # the first late fix's tag
