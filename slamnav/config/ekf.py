@@ -66,6 +66,9 @@ class EkfConfig:
     #: floors on the per-fix 1-sigma (m, m/s)
     gnss_pos_sigma_floor_m: float = 0.02
     gnss_vel_sigma_floor_mps: float = 0.02
+    #: widen the GNSS velocity sigma where the innovations show a larger error than claimed
+    #: (covariance matching over the last accepted fixes, slamnav/ekf/adaptive_noise.py)
+    adaptive_gnss_velocity_noise: bool = True
     #: recovery from a gate lock-out (slamnav/ekf/gating.py): after at least this many
     #: consecutive rejections spanning gnss_reset_timeout_s, or at the first fix after a GNSS
     #: outage of gnss_outage_s or an IMU gap, the navigation covariance is inflated until the
@@ -162,6 +165,11 @@ class EkfConfig:
     align_min_speed_mps: float = 1.0
     #: 1-sigma of a heading taken from the GNSS course, deg
     align_course_sigma_deg: float = 10.0
+    #: while the heading is pending, match the inertial velocity changes to the GNSS ones
+    #: (slamnav/ins/heading_match.py) and take that heading once its 1-sigma is within
+    #: align_course_sigma_deg; the course is then used only above align_min_speed_mps (or when
+    #: the matching window fills without converging: a straight steady track)
+    align_velocity_match: bool = True
     #: initial state for init_mode = "config": [lat_deg, lon_deg, h_m] of the IMU, NED m/s,
     #: [roll, pitch, yaw] deg, and optionally [t] (relative s; empty: the first IMU sample)
     init_lla_deg: tuple[float, ...] = ()

@@ -48,6 +48,7 @@ def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ex
     z[2] = -(a_h - fix_lla[2])
     for i in range(3):
         H[i, i] = 1.0
+        H[i, 3 + i] = dt_ext  # the antenna extrapolated by the velocity to the fix's time
         Rd[i] = psig[i] * psig[i]
     # -[la x]
     H[0, 7] = la[2]

@@ -15,6 +15,7 @@ from ..chi2 import chi2_ppf
 from ..frames import quat_mul, quat_to_dcm, rotvec_to_quat
 from . import _update
 from ..config.ekf import EkfConfig
+from .adaptive_noise import InnovationNoise
 from .gating import GateBook
 from .states import StateLayout
 
@@ -95,6 +96,7 @@ class FixContext:
     series: dict | None
     zbuf: np.ndarray
     par_changed: Callable[[int], None]
+    vel_noise: InnovationNoise | None = None  #: the velocity noise the innovations show
 
 
 def fuse_fix(c: FixContext, fx: Fix, t_b: float, b: int, dx_ep) -> float:
@@ -104,6 +106,10 @@ def fuse_fix(c: FixContext, fx: Fix, t_b: float, b: int, dx_ep) -> float:
     cfg, lay, tg, has_v = c.cfg, c.layout, fx.t, fx.has_vel
     psig = np.maximum(fx.pos_sigma_n, cfg.gnss_pos_sigma_floor_m)
     vsig = np.maximum(fx.vel_sigma_n, cfg.gnss_vel_sigma_floor_mps) if has_v else np.ones(3)
+    if has_v and c.vel_noise is not None:
+        claimed, vsig = vsig, c.vel_noise.sigma(vsig)
+        c.counters["gnss_vel_sigma_widened"] += int(np.any(vsig > claimed))
+    hph_v = np.diag(c.P)[3:6].copy()
     dof = 6 if has_v else 3
     thr = c.gate_thr[dof] if cfg.gate_probability > 0 else -1.0
     c.zbuf[:] = np.nan
@@ -127,6 +133,8 @@ def fuse_fix(c: FixContext, fx: Fix, t_b: float, b: int, dx_ep) -> float:
                                  f"the fix fused"))
     else:
         c.book.accepted(nis, dof)
+    if accept and has_v and c.vel_noise is not None:
+        c.vel_noise.push(c.zbuf[3:6], hph_v)
     if accept:
         c.counters["gnss_used"] += 1
         c.counters["gnss_velocity_used" if has_v else "gnss_position_only"] += 1
@@ -172,6 +180,13 @@ def heading_reset(nav, P, vel_n, sigma):
     R = quat_to_dcm(nav[6:10])
     yaw = math.atan2(R[1, 0], R[0, 0])
     d = math.remainder(math.atan2(vel_n[1], vel_n[0]) - yaw, 2.0 * math.pi)
+    return rotate_heading(nav, P, d, vel_n, sigma)
+
+
+def rotate_heading(nav, P, d, vel_n, sigma):
+    """Turn the attitude by ``d`` (rad) about the NED down axis and take the velocity ``vel_n``;
+    the yaw error's covariance restarts at ``sigma``, decorrelated. Returns ``dx`` as
+    :func:`heading_reset` does."""
     q = quat_mul(rotvec_to_quat(np.array([0.0, 0.0, d])), nav[6:10])
     dx = np.zeros(P.shape[0])
     dx[3:6] = nav[3:6] - vel_n
@@ -181,4 +196,19 @@ def heading_reset(nav, P, vel_n, sigma):
     P[8, :] = 0.0
     P[:, 8] = 0.0
     P[8, 8] = sigma ** 2
+    return dx
+
+
+def matched_heading_reset(nav, P, fit, vel_n, vel_sigma_n, sigma_floor):
+    """The heading from velocity matching (:mod:`slamnav.ins.heading_match`): turn by the fit's
+    yaw, take the GNSS velocity with its own variance (decorrelated: the old velocity error is
+    gone), and widen the horizontal position variance by what the yaw error can have moved the
+    position over the matched path (``path * 2 sin(|d| / 2)``). Returns ``dx``."""
+    dx = rotate_heading(nav, P, fit.d_yaw, vel_n, max(fit.sigma, sigma_floor))
+    P[3:6, :] = 0.0
+    P[:, 3:6] = 0.0
+    P[3:6, 3:6] = np.diag(np.asarray(vel_sigma_n, float) ** 2)
+    drift = fit.path_m * 2.0 * math.sin(0.5 * abs(fit.d_yaw))
+    P[0, 0] += drift ** 2
+    P[1, 1] += drift ** 2
     return dx

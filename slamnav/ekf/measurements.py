@@ -45,6 +45,7 @@ def gnss_position(lla, v_n, R_nb, lever_arm_b, fix_lla, sigma_n, dt_ext: float, 
     z = geo.lla_diff_to_ned(ant, np.asarray(fix_lla, float))
     H = np.zeros((3, n))
     H[:, 0:3] = np.eye(3)
+    H[:, 3:6] = dt_ext * np.eye(3)  # through the extrapolation by the velocity
     H[:, 6:9] = -skew(la_n)
     R = np.diag(np.asarray(sigma_n, float) ** 2)
     return z, H, R

@@ -2,7 +2,8 @@
 
 Every ``ekf.zupt_interval_s`` inside a standstill the filter applies a zero-velocity and a
 zero-angular-rate update (:mod:`slamnav.ekf.zupt`), each through the chi-square gate (a false
-standstill, a creeping vehicle, is refused and counted). The ZARU uses the mean corrected rate
+standstill, a creeping vehicle, is refused and counted; where the ZUPT is refused, the ZARU
+is too: the state moves, whatever the IMU's quiet says). The ZARU uses the mean corrected rate
 over the interval since the previous update. The part of a standstill the alignment already
 averaged (levelling, static gyro bias) is left out, so no sample is used twice.
 """
@@ -84,7 +85,13 @@ class StandstillUpdater:
         """ZUPT then ZARU at IMU index ``b`` (one of ``self.k``), in place."""
         n = P.shape[0]
         z, H, Rd = zupt_zhr(nav[3:6], n, self.cfg.zupt_sigma_mps)
+        refused = counters["zupt_rejected"]
         self._apply(z, H, Rd, nav, par, P, dx_ep, counters, "zupt")
+        if counters["zupt_rejected"] > refused:
+            # the state moves: the IMU alone took a smooth flight (no vibration, |f| = g, no
+            # GNSS speed to veto it in an outage) for a standstill -- no zero rate either
+            counters["zaru_rejected"] += 1
+            return
         w_c, f_c, T = self._mean_signals(self._from[b], b, par)
         quat_to_dcm_s(nav[6], nav[7], nav[8], nav[9], self._R)
         var = self.layout.qc[6] / T + (self.cfg.zaru_sigma_floor_dph * DPH_TO_RPS) ** 2

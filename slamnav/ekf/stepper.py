@@ -27,9 +27,12 @@ from ..chi2 import chi2_ppf
 from ..frames import dcm_to_quat
 from ..ins.alignment import Alignment
 from . import _propagate
+from .adaptive_noise import InnovationNoise
 from .aids import Aid
 from ..config.ekf import EkfConfig
-from .fix_update import EpsGuard, Fix, FixContext, course_usable, fuse_fix, heading_reset, inflate
+from ..ins.heading_match import MAX_PAIRS, HeadingMatcher
+from .fix_update import (EpsGuard, Fix, FixContext, course_usable, fuse_fix, heading_reset, inflate,
+                         matched_heading_reset)
 from .gating import GateBook
 from .states import StateLayout
 
@@ -74,7 +77,7 @@ def new_counters() -> dict:
     return dict(gnss_used=0, gnss_quality_skipped=0, gnss_outside_span=0, gnss_in_imu_gap=0,
                 gnss_velocity_used=0, gnss_position_only=0, eps_mode_engagements=0,
                 cov_steps=0, heading_resets=0, nhc_used=0, nhc_rejected=0, zupt_used=0,
-                zupt_rejected=0, zaru_used=0, zaru_rejected=0)
+                zupt_rejected=0, zaru_used=0, zaru_rejected=0, gnss_vel_sigma_widened=0)
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,7 @@ class ForwardStepper:
         self.par, self.P = initial_covariance(a, self.layout)
         self.sig_idx = sigma_states(self.layout)
         self.pending = a.heading_pending
+        self.match = HeadingMatcher() if self.pending and self.cfg.align_velocity_match else None
         self.Phi_seg = np.eye(n)
         self.pc = np.zeros(6)
         self.last_wf = np.zeros(6)
@@ -128,7 +132,8 @@ class ForwardStepper:
                               self.last_wf, self.layout, self.cfg, gate_thr, self.book,
                               EpsGuard(self.cfg), self.counters, self.events,
                               self.series if self.keep_history else None, np.full(6, np.nan),
-                              self._par_changed)
+                              self._par_changed,
+                              InnovationNoise() if self.cfg.adaptive_gnss_velocity_noise else None)
 
     def sigmas(self) -> np.ndarray:
         """1-sigmas of the states ``sig_idx`` now."""
@@ -143,6 +148,8 @@ class ForwardStepper:
             self.timing.n_cov, self.timing.gap_dt_s, lay.par_index, lay.decay, lay.qc,
             self.sig_idx, out_nav, out_sig, self.last_wf, self.cons, cn.c_w, cn.c_gf, cn.c_ae,
             cn.c_af, cn.tau, lay.consider_code)
+        if self.pending and self.match is not None:
+            self.match.add_block(out_nav[k_from:k_to, 6:10], dvel[k_from:k_to])
 
     def epoch(self, b: int, t_b: float, fixes: Sequence[Fix], aids: Sequence[Aid] = ()) -> EpochRecord:
         """Fuse, at IMU sample ``b`` (time ``t_b``), the fixes tagged there and the aids due
@@ -157,13 +164,8 @@ class ForwardStepper:
             if fx.t - t_b > self.timing.gap_dt_s:  # inside an IMU gap: no state to compare it with
                 self.counters["gnss_in_imu_gap"] += 1
                 continue
-            if self.pending and fx.has_vel and course_usable(fx.vel_n, fx.vel_sigma_n, self.cfg):
-                dx_ep += heading_reset(self.nav, self.P, fx.vel_n,
-                                       math.radians(self.cfg.align_course_sigma_deg))
-                self.pending = False
+            if self.pending and fx.has_vel and self._initialise_heading(fx, dx_ep):
                 restart = True
-                self.counters["heading_resets"] += 1
-                self.events.append((fx.t, "heading initialised from the GNSS course"))
             eps_rho = max(eps_rho, fuse_fix(self._fc, fx, t_b, b, dx_ep))
         for aid in aids:
             aid.update(b, self.nav, self.par, self.P, dx_ep, self.counters)
@@ -173,6 +175,32 @@ class ForwardStepper:
         if eps_rho > 0.0:  # after the posterior is stored: process noise of the next interval
             inflate(self.P, eps_rho)
         return rec
+
+    def _initialise_heading(self, fx: Fix, dx_ep: np.ndarray) -> bool:
+        """While the heading is pending: from velocity matching once it has converged, else
+        from the GNSS course where :func:`course_usable` allows (with matching on, only above
+        ``align_min_speed_mps`` or once the matching window is full). True when it was set."""
+        cfg, sig_max = self.cfg, math.radians(self.cfg.align_course_sigma_deg)
+        how = None
+        if self.match is not None:
+            vsig = np.maximum(fx.vel_sigma_n, cfg.gnss_vel_sigma_floor_mps)
+            self.match.add_fix(fx.t, fx.vel_n, vsig)
+            fit = self.match.fit()
+            if fit is not None and fit.sigma <= sig_max:
+                dx_ep += matched_heading_reset(self.nav, self.P, fit, fx.vel_n, vsig, math.radians(1.0))
+                how = (f"heading initialised by velocity matching ({fit.n} GNSS velocity changes, "
+                       f"{math.degrees(fit.d_yaw):+.1f} deg, 1-sigma {math.degrees(fit.sigma):.1f} deg)")
+        if how is None and course_usable(fx.vel_n, fx.vel_sigma_n, cfg) and (
+                self.match is None or math.hypot(fx.vel_n[0], fx.vel_n[1]) >= cfg.align_min_speed_mps
+                or self.match.fit() is not None and self.match.fit().n >= MAX_PAIRS - 1):
+            dx_ep += heading_reset(self.nav, self.P, fx.vel_n, sig_max)
+            how = "heading initialised from the GNSS course"
+        if how is None:
+            return False
+        self.pending = False
+        self.counters["heading_resets"] += 1
+        self.events.append((fx.t, how))
+        return True
 
     def _par_changed(self, b: int) -> None:
         if self.keep_history:

@@ -115,12 +115,33 @@ def estimated_path_jumps(tr: Trajectory, gnss: GnssFixes, lever_arm_b) -> TimeTa
     with np.errstate(invalid="ignore", divide="ignore"):
         sig_v = np.sqrt(np.sum(v_end * v_end * sv ** 2, axis=1) / s2)
     sig_path = np.hypot(sig_v * np.diff(g.t), lat_sigma * np.linalg.norm(dv, axis=1))
-    return interval_jumps(g, path - lat[:, None] * dv, v_end, sig_path)
+    path = path - lat[:, None] * dv
+    return interval_jumps(g, path, _missed_segment_velocity(tr, C, g, r - lat[:, None] * dv, v_end),
+                          sig_path)
+
+
+def _missed_segment_velocity(tr: Trajectory, C: np.ndarray, g: GnssFixes, r: np.ndarray,
+                             v_end: np.ndarray) -> np.ndarray:
+    """The mean estimated velocity over the path a jump ``tau`` leaves out (from ``t - tau`` to
+    ``t`` at the interval's end), with ``tau`` first from the end velocity: in a turn the
+    missed piece of path is not along the velocity at the tag (one refinement step)."""
+    s2 = np.sum(v_end * v_end, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tau0 = np.sum(r * v_end, axis=1) / s2
+    t1 = g.t[1:]
+    ok = np.isfinite(tau0) & (np.abs(tau0) >= 1e-3) & (np.abs(tau0) <= MAX_LATENCY_S)
+    ta = np.clip(t1 - np.where(ok, tau0, 0.0), tr.t[0], tr.t[-1])
+    Ca = np.column_stack([np.interp(ta, tr.t, C[:, k]) for k in range(3)])
+    Cb = np.column_stack([np.interp(t1, tr.t, C[:, k]) for k in range(3)])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        v_seg = (Cb - Ca) / (t1 - ta)[:, None]
+    return np.where((ok & (np.abs(t1 - ta) >= 1e-3))[:, None], v_seg, v_end)
 
 
 def _latency_before(t: np.ndarray, r: np.ndarray, dv: np.ndarray, sig_p: np.ndarray):
-    """Per interval, the fixes' latency ``L`` (s) fitted over the intervals of the ``WINDOW_S``
-    before it, and its 1-sigma. A latency makes the fixes lag the path by ``L dv`` over an
+    """Per interval, the fixes' latency ``L`` (s) fitted over the intervals within ``WINDOW_S``
+    on both sides of it (without it and its two neighbours, which a jump there dominates), and
+    its 1-sigma. A latency makes the fixes lag the path by ``L dv`` over an
     interval whose velocity changes by ``dv`` (a walker's steps, a turn): least squares of
     ``r = L dv`` there, without the intervals a jump or a spike dominates (``|r|`` beyond
     ``MAX_LATENCY_S |dv|`` and ``STEP_SIGMAS`` of the fixes' noise)."""
@@ -131,11 +152,16 @@ def _latency_before(t: np.ndarray, r: np.ndarray, dv: np.ndarray, sig_p: np.ndar
     ww = np.where(good, sig_p ** 2 * vv, 0.0)
     c_rv, c_vv, c_ww = (np.r_[0.0, np.cumsum(a)] for a in (rv, vv, ww))
     lo = np.searchsorted(t, t - WINDOW_S, side="left")
+    hi = np.searchsorted(t, t + WINDOW_S, side="right")
     i = np.arange(t.size)
-    den = c_vv[i] - c_vv[lo]
+    a, b = np.maximum(i - 1, lo), np.minimum(i + 2, hi)  # without the interval and its neighbours
+
+    def window(c):
+        return (c[a] - c[lo]) + (c[hi] - c[b])
+    den = window(c_vv)
     with np.errstate(invalid="ignore", divide="ignore"):
-        lat = np.where(den > 0, (c_rv[i] - c_rv[lo]) / den, 0.0)
-        sigma = np.where(den > 0, np.sqrt(np.maximum(c_ww[i] - c_ww[lo], 0.0)) / den, 0.0)
+        lat = np.where(den > 0, window(c_rv) / den, 0.0)
+        sigma = np.where(den > 0, np.sqrt(np.maximum(window(c_ww), 0.0)) / den, 0.0)
     return lat, sigma
 
 

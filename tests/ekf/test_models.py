@@ -48,10 +48,14 @@ def _state():
     return lla, v, R
 
 
+DT_EXT = 0.004  #: the fix 4 ms after the IMU sample: the antenna extrapolated by the velocity
+
+
 def test_gnss_jacobians_numerical():
     """H against central differences: the "true" state is the nominal corrected by dx
     (closed-loop feedback), its gyro rate the measured one corrected by the updated
-    instrument parameters; z(nominal) - z(true) = H dx."""
+    instrument parameters; z(nominal) - z(true) = H dx. The fix falls between IMU samples, so
+    the position rows depend on the velocity too (``dt_ext``)."""
     lay = build_layout(EkfConfig(), preset("tactical"))
     lla, v, R = _state()
     arm = np.array([0.8, -0.3, -0.5])
@@ -68,11 +72,11 @@ def test_gnss_jacobians_numerical():
         c = np.empty(6)
         _kernels.correct_increment(w_meas * dt, f_meas * dt, dt, par, c)
         R2 = frames.quat_to_dcm(nav[6:10])
-        zp = gnss_position(nav[0:3], nav[3:6], R2, arm, fix, np.ones(3), 0.0, lay.n)[0]
+        zp = gnss_position(nav[0:3], nav[3:6], R2, arm, fix, np.ones(3), DT_EXT, lay.n)[0]
         zv = gnss_velocity(nav[3:6], R2, c[0:3] / dt, arm, vfix, np.ones(3), lay)[0]
         return np.r_[zp, zv]
 
-    _, Hp, _ = gnss_position(lla, v, R, arm, fix, np.ones(3), 0.0, lay.n)
+    _, Hp, _ = gnss_position(lla, v, R, arm, fix, np.ones(3), DT_EXT, lay.n)
     _, Hv, _ = gnss_velocity(v, R, w_meas, arm, vfix, np.ones(3), lay, omega_ib_b=w_meas, f_b=f_meas)
     H = np.vstack([Hp, Hv])
     steps = np.r_[np.full(3, 0.1), np.full(3, 0.01), np.full(3, 1e-4), np.full(lay.n - 9, 1e-5)]

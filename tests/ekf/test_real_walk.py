@@ -23,7 +23,7 @@ def test_walk_initialises_without_truth_and_stays_finite(walk):
     tr = res.trajectory
     assert np.isfinite(tr.lla).all() and np.isfinite(tr.q_nb).all() and np.isfinite(tr.nav_cov).all()
     ev = " | ".join(e for _, e in res.diagnostics.events)
-    assert "static levelling" in ev and "heading initialised from the GNSS course" in ev
+    assert "static levelling" in ev and "heading initialised by velocity matching" in ev
     # consumer gyros: no gyrocompassing; the heading comes once the walker moves
     assert res.diagnostics.counters["heading_resets"] == 1
     assert res.diagnostics.counters["gnss_used"] > 0.8 * len(walk.gnss)
@@ -45,3 +45,28 @@ def test_walk_withheld_rtk_epochs(walk, lo, hi):
         errs[name] = np.hypot(d[:, 0], d[:, 1]).max()
     assert errs["forward"] < 5.0
     assert errs["rts"] <= errs["forward"] and errs["rts"] < 1.0
+
+
+def test_walk_heading_by_velocity_matching_agrees_with_the_smoother(walk):
+    """The walker holds the receiver about 100 deg off the walking direction at the start, so
+    the GNSS course is no heading; velocity matching finds the heading the batch smoother (all
+    the data, both directions) has there, within 3 of its sigmas, and no fix is locked out."""
+    import math
+    import re
+
+    from slamnav.eval.align import interpolate_trajectory
+    from slamnav.estimator import get_estimator
+    res = make_estimator("ekf").run(walk, SlamnavConfig())
+    t0, msg = next((t, e) for t, e in res.diagnostics.events if "velocity matching" in e)
+    sigma = float(re.search(r"1-sigma ([0-9.]+) deg", msg).group(1))
+
+    def yaw(tr, t):
+        R = interpolate_trajectory(tr, np.array([t + 0.05])).R_nb[0]
+        return math.degrees(math.atan2(R[1, 0], R[0, 0]))
+
+    ekf_yaw = yaw(res.trajectory, t0)
+    smoothed_yaw = yaw(get_estimator("batch").run(walk, SlamnavConfig()).trajectory, t0)
+    course = math.degrees(math.atan2(*walk.gnss.vel_n[np.searchsorted(walk.gnss.t, t0), 1::-1]))
+    assert abs(math.remainder(ekf_yaw - smoothed_yaw, 360.0)) <= 3.0 * sigma
+    assert abs(math.remainder(course - smoothed_yaw, 360.0)) > 60.0  # the course would be wrong
+    assert not any("consecutive gate rejections" in e for _, e in res.diagnostics.events)

@@ -143,3 +143,30 @@ def test_zaru_jacobian_matches_numerical_differentiation():
         h = H[:, 9 + s]
         np.testing.assert_allclose((zi - z0) / eps, h, atol=5e-3 * np.abs(h).max() + 1e-9)
     np.testing.assert_allclose(H[:, :6], 0.0)
+
+
+@pytest.mark.parametrize("speed, zaru_applied", [(0.0, True), (40.0, False)])
+def test_a_standstill_the_state_contradicts_gets_no_zero_rate_update(speed, zaru_applied):
+    """A smooth straight flight in a GNSS outage looks still to the IMU alone (no vibration,
+    |f| = g): the ZUPT is refused by the gate, and then the ZARU is not applied either."""
+    from slamnav.ekf.standstill_updates import StandstillUpdater
+    from slamnav.ekf.stepper import new_counters
+    from slamnav.imu_presets import preset
+    from slamnav.ins.standstill import Standstill
+    cfg = EkfConfig()
+    layout = build_layout(cfg, preset("tactical"))
+    t = np.arange(0.0, 10.0, 0.01)
+    dt = np.full(t.size, 0.01)
+    dth = np.zeros((t.size, 3))
+    dvel = np.tile([0.0, 0.0, -9.80 * 0.01], (t.size, 1))
+    up = StandstillUpdater(t, dth, dvel, dt, (Standstill(0.0, 10.0),), 0, None, cfg, layout)
+    nav = np.r_[math.radians(45.0), 0.0, 100.0, speed, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    P = np.diag(np.r_[np.full(3, 1.0), np.full(3, 0.1 ** 2), np.full(3, 1e-4), layout.sigma0[9:] ** 2,
+                      layout.consider_sigma0 ** 2])
+    counters, P0 = new_counters(), P.copy()
+    up.update(int(up.k[0]), nav, np.zeros(layout.n_par), P, np.zeros(P.shape[0]), counters)
+    assert counters["zupt_used"] == (1 if zaru_applied else 0)
+    assert counters["zaru_used"] == (1 if zaru_applied else 0)
+    assert counters["zaru_rejected"] == (0 if zaru_applied else 1)
+    if not zaru_applied:
+        assert np.array_equal(P, P0)

@@ -1,0 +1,58 @@
+"""Covariance matching of the GNSS velocity noise: the sigma the innovations show, never below
+the claimed one; and on the real walk, where RTKLIB's velocity claims 5 cm/s, what it buys."""
+
+import numpy as np
+import pytest
+
+from slamnav.ekf.adaptive_noise import MIN_FIXES, WINDOW, InnovationNoise
+
+
+@pytest.mark.parametrize("true_sigma, claimed, expect", [(0.12, 0.05, 0.12), (0.03, 0.05, 0.05)])
+def test_the_matched_sigma_is_the_true_one_or_the_claim(true_sigma, claimed, expect):
+    rng = np.random.default_rng(11)
+    hph = np.full(3, 0.04 ** 2)  # the prior's velocity variance
+    got = []
+    for _ in range(300):
+        m = InnovationNoise()
+        for _ in range(WINDOW):
+            m.push(rng.normal(0.0, np.sqrt(hph + true_sigma ** 2)), hph)
+        got.append(m.sigma(np.full(3, claimed)))
+    assert np.median(np.array(got)) == pytest.approx(expect, rel=0.1)
+
+
+def test_the_claim_stands_until_the_window_has_enough_fixes():
+    m = InnovationNoise()
+    for _ in range(MIN_FIXES - 1):
+        m.push(np.full(3, 1.0), np.zeros(3))
+    assert np.all(m.sigma(np.full(3, 0.05)) == 0.05)
+    m.push(np.full(3, 1.0), np.zeros(3))
+    assert np.allclose(m.sigma(np.full(3, 0.05)), 1.0)
+
+
+def test_on_the_walk_the_forward_filter_comes_within_1_5_of_the_smoother():
+    """The walk (RTK 1 cm fixes, RTKLIB velocities claiming 5 cm/s): the velocity sigma is
+    widened, and the forward filter's residual at the RTK-fixed epochs is within 1.5x of the
+    batch smoother's (issue 14's bar); without the widening it is not."""
+    import dataclasses
+
+    from slamnav.config import default_config
+    from slamnav.estimator import get_estimator
+    from slamnav.eval.errors import antenna_errors
+    from slamnav.io.manifest import load_manifest
+    from slamnav.resources import walk_manifest
+    lg = load_manifest(walk_manifest())
+    g = lg.gnss
+    ref = g.quality == 1
+
+    def rmse(name, cfg):
+        res = get_estimator(name).run(lg, cfg)
+        _, e = antenna_errors(res.trajectory, g.t[ref], g.lla[ref], lg.meta.lever_arm_b)
+        return float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))), res.diagnostics.counters
+
+    cfg = default_config()
+    off = dataclasses.replace(cfg, ekf=dataclasses.replace(cfg.ekf, adaptive_gnss_velocity_noise=False))
+    ekf, counters = rmse("ekf", cfg)
+    ekf_off, _ = rmse("ekf", off)
+    batch, _ = rmse("batch", cfg)
+    assert counters["gnss_vel_sigma_widened"] > 0.5 * counters["gnss_velocity_used"]
+    assert ekf <= 1.5 * batch < ekf_off
