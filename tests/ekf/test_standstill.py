@@ -151,11 +151,10 @@ def test_a_standstill_the_state_contradicts_gets_no_zero_rate_update(speed, zaru
     |f| = g): the ZUPT is refused by the gate, and then the ZARU is not applied either."""
     from slamnav.ekf.standstill_updates import StandstillUpdater
     from slamnav.ekf.stepper import new_counters
-    from slamnav.imu_belief import ekf_belief
     from slamnav.imu_presets import preset
     from slamnav.ins.standstill import Standstill
     cfg = EkfConfig()
-    layout = build_layout(cfg, ekf_belief(preset("tactical"), cfg))
+    layout = layout_of(cfg, preset("tactical"))
     t = np.arange(0.0, 10.0, 0.01)
     dt = np.full(t.size, 0.01)
     dth = np.zeros((t.size, 3))
