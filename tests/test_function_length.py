@@ -15,8 +15,6 @@ MAX_LINES = 100
 
 #: "module:qualified.name" -> why it is still long
 ALLOWED_LONG: dict[str, str] = {
-    "slamnav.graph.incremental:IncrementalEstimator.run":
-        "the online loop over keyframes (13 parallel arrays); to be split into named steps",
     "slamnav.graph.problem:build_problem":
         "the graph's assembly; to be split into named steps",
     "slamnav.ekf._propagate:propagate":

@@ -97,7 +97,7 @@ class OnlineGnssGate:
                  max_reject_s: float, floor_m: float = 0.0):
         self.gate = GnssGate(prob, max_reject_s, float(kf_t[0]))
         self.floor_cov = floor_m ** 2 * np.eye(3)
-        self.kf_t, self.arm = kf_t, np.asarray(lever_arm_b, float)
+        self.kf_t, self.arm = [float(t) for t in kf_t], np.asarray(lever_arm_b, float)
         self.by_k: dict[int, list] = {}
         for r in records:
             self.by_k.setdefault(r.k, []).append(r)
@@ -106,6 +106,20 @@ class OnlineGnssGate:
         self.t: list[float] = []
         self.d2: list[float] = []
         self.rejected: list[float] = []
+
+    def add(self, k: int, t: float, records) -> None:
+        """Keyframe ``k`` (the next one) at time ``t`` with its GNSS factor records: the gate
+        fed as the keyframes arrive (a live run)."""
+        if k == len(self.kf_t):
+            self.kf_t.append(float(t))
+        if records:
+            self.by_k[k] = list(records)
+
+    def forget(self) -> None:
+        """Drop the decisions made so far (a live run asks only about the newest keyframe's
+        factors; the ids of freed factors may be reused): bounded memory."""
+        self.by_k.clear()
+        self.dropped.clear()
 
     def screen(self, k: int, prev, pim, marginal) -> bool:
         """Decide on keyframe k's fix from the previous state ``prev = (pose, v, bias)`` and

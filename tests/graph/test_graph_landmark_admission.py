@@ -97,7 +97,7 @@ def test_fixed_lag_skips_new_landmarks_the_window_cannot_fix():
     dropped by the window test."""
     import gtsam
 
-    from slamnav.graph.incremental import IncrementalEstimator
+    from slamnav.graph.stepper import fixable_landmarks, inside_window
     from slamnav.graph.keys import L, X
 
     noise2, noise3 = gtsam.noiseModel.Isotropic.Sigma(2, 1.0), gtsam.noiseModel.Isotropic.Sigma(3, 1.0)
@@ -112,10 +112,10 @@ def test_fixed_lag_skips_new_landmarks_the_window_cannot_fix():
     new_l = {L(1): np.zeros(3), L(2): np.zeros(3), L(3): np.zeros(3)}
     lf = [pix(5, 1), rb(5, 2), pix(4, 3), pix(5, 3)]
     stamps: dict[int, float] = {}
-    keep, fs, n_bad = IncrementalEstimator._fixable_landmarks(new_l, lf, stamps)
+    keep, fs, n_bad = fixable_landmarks(new_l, lf, stamps)
     assert n_bad == 1 and set(keep) == {L(2), L(3)}
     assert [tuple(f.keys()) for f in fs] == [tuple(f.keys()) for f in lf[1:]]
     cfg = default_config().graph
     kf_t = np.arange(10.0)
-    assert not IncrementalEstimator._inside_window(pix(9, 1), stamps, kf_t, 9, cfg)
-    assert IncrementalEstimator._inside_window(pix(9, 2), stamps, kf_t, 9, cfg)
+    assert not inside_window(pix(9, 1), stamps, kf_t, 9, cfg)
+    assert inside_window(pix(9, 2), stamps, kf_t, 9, cfg)
