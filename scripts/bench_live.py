@@ -1,8 +1,12 @@
-"""Real time of ``slamnav live --estimator ekf`` fed by ``slamnav replay`` over loopback UDP.
+"""Real time of ``slamnav live --estimator ekf|isam2|fixed-lag`` fed by ``slamnav replay`` over
+loopback UDP.
 
 Usage::
 
     .venv/bin/python scripts/bench_live.py [--minutes 2] [--speeds 5,10,20,40]
+        [--estimators ekf,isam2,fixed-lag]
+
+Each step below is made for each estimator (no landmarks: a MAVLink stream has none).
 
 1. At 1x: a simulated ``paper_uav`` flight (200 Hz IMU, 5 Hz GNSS) of ``--minutes`` replayed
    in real time; the update latency (arrival of a GNSS message -> posterior) median / p95 / max
@@ -12,7 +16,7 @@ Usage::
    is kept up with when no packet is lost and the backlog does not grow: its second-half mean
    is at most the first half's (which holds the one-off burst of the alignment) plus
    ``KEEP_UP_BACKLOG_S``.
-3. The baseline, measured in the same run: the offline ``slamnav run --estimator ekf`` on the
+3. The baseline, measured in the same run: the offline ``slamnav run --estimator E`` on the
    same minute (whole process, real-time factor from its run.json); the live ratio is the
    highest kept-up speed over the offline real-time factor.
 
@@ -62,10 +66,10 @@ lever_arm_m = [0.4, 0.0, -0.3]
     return p
 
 
-def live_run(log: Path, folder: Path, speed: float) -> dict:
+def live_run(log: Path, folder: Path, speed: float, estimator: str = "ekf") -> dict:
     port = _port()
-    out = folder / f"live_{speed:g}x"
-    proc = _slamnav("live", str(_manifest(folder, port)), "--out", str(out))
+    out = folder / f"live_{estimator}_{speed:g}x_{log.name}"
+    proc = _slamnav("live", str(_manifest(folder, port)), "--estimator", estimator, "--out", str(out))
     while not (out / "live.csv").exists():
         if proc.poll() is not None:
             raise SystemExit(f"slamnav live failed: {proc.communicate()}")
@@ -84,12 +88,13 @@ def live_run(log: Path, folder: Path, speed: float) -> dict:
             "update_latency": rec["update_latency"],
             "backlog_first_half_mean_s": b["first_half_mean_s"],
             "backlog_second_half_mean_s": b["second_half_mean_s"], "backlog_max_s": b["max_s"],
-            "wall_s": rec["wall_time_s"]}
+            "wall_s": rec["wall_time_s"],
+            "relinearizations_skipped": rec["counters"].get("relinearizations_skipped")}
 
 
-def offline_rtf(log: Path, folder: Path) -> float:
-    out = folder / "offline"
-    p = _slamnav("run", str(log), "--estimator", "ekf", "--out", str(out))
+def offline_rtf(log: Path, folder: Path, estimator: str = "ekf") -> float:
+    out = folder / f"offline_{estimator}"
+    p = _slamnav("run", str(log), "--estimator", estimator, "--out", str(out))
     p.communicate()
     return float(json.loads((out / "run.json").read_text())["realtime_factor"])
 
@@ -101,25 +106,33 @@ def simulate(folder: Path, seconds: float) -> Path:
     return out
 
 
+def bench(estimator: str, hour: Path | None, minute: Path, folder: Path, speeds: list[float]) -> dict:
+    res = {}
+    if hour is not None:
+        res["realtime_1x"] = live_run(hour, folder, 1.0, estimator)
+    res["offline_realtime_factor"] = offline_rtf(minute, folder, estimator)
+    res["speeds"] = [live_run(minute, folder, s, estimator) for s in speeds]
+    kept = [r["speed"] for r in res["speeds"] if r["lost"] == 0
+            and (r["backlog_second_half_mean_s"] or 0.0)
+            <= (r["backlog_first_half_mean_s"] or 0.0) + KEEP_UP_BACKLOG_S]
+    res["highest_speed_kept_up"] = max(kept) if kept else None
+    if kept:
+        res["live_over_offline"] = max(kept) / res["offline_realtime_factor"]
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=2.0)
     ap.add_argument("--speeds", default="5,10,20,40")
+    ap.add_argument("--estimators", default="ekf,isam2,fixed-lag")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as td:
         folder = Path(td)
-        res = {}
-        if a.minutes > 0:  # 0: the speed sweep only
-            res["realtime_1x"] = live_run(simulate(folder, 60 * a.minutes), folder, 1.0)
+        long = simulate(folder, 60 * a.minutes) if a.minutes > 0 else None  # 0: sweep only
         minute = simulate(folder, 60.0)
-        res["offline_realtime_factor"] = offline_rtf(minute, folder)
-        res["speeds"] = [live_run(minute, folder, float(s)) for s in a.speeds.split(",")]
-        kept = [r["speed"] for r in res["speeds"] if r["lost"] == 0
-                and (r["backlog_second_half_mean_s"] or 0.0)
-                <= (r["backlog_first_half_mean_s"] or 0.0) + KEEP_UP_BACKLOG_S]
-        res["highest_speed_kept_up"] = max(kept) if kept else None
-        if kept:
-            res["live_over_offline"] = max(kept) / res["offline_realtime_factor"]
+        speeds = [float(s) for s in a.speeds.split(",")]
+        res = {e: bench(e, long, minute, folder, speeds) for e in a.estimators.split(",")}
     json.dump(res, sys.stdout, indent=2)
     sys.stdout.write("\n")
 

@@ -310,7 +310,7 @@ def replay(log: Path = typer.Argument(..., help="Native log (.h5 or a simulate f
 @app.command()
 @_user_errors
 def live(manifest: Path = typer.Argument(..., help="Live manifest (.toml) with a [source] table."),
-         estimator: str = typer.Option("ekf", "--estimator", "-e", help="ekf"),
+         estimator: str = typer.Option("ekf", "--estimator", "-e", help="ekf | isam2 | fixed-lag"),
          out: Path = typer.Option(..., "--out", help="Output folder (live.csv while running)."),
          config: Optional[Path] = typer.Option(None, "--config", help="Configuration TOML (see dump-config)."),
          rerun: Optional[Path] = typer.Option(None, "--rerun", help="Also write a rerun recording (.rrd)."),

@@ -57,8 +57,13 @@ class Solver:
             lm.setLinearSolverType("MULTIFRONTAL_QR" if factorization == "QR" else "MULTIFRONTAL_CHOLESKY")
             self.s = gtsam.BatchFixedLagSmoother(cfg.fixed_lag_s, lm)
 
-    def update(self, graph, values, stamps):
-        if self.kind == "isam2":
+    def update(self, graph, values, stamps, no_relin=None):
+        """One update; ``no_relin`` (iSAM2: a KeyList) keys not to relinearise in it."""
+        if self.kind == "isam2" and no_relin is not None:
+            up = gtsam.ISAM2UpdateParams()
+            up.noRelinKeys = no_relin
+            self.s.update(graph, values, up)
+        elif self.kind == "isam2":
             self.s.update(graph, values)
         else:
             self.s.update(graph, values, stamps)

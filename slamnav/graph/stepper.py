@@ -39,6 +39,9 @@ log_ = logging.getLogger(__name__)
 
 #: symbols of the IMU calibration's variables (imu_calibration: slow bias c, chained kappa k)
 CALIBRATION_CHRS = (ord("c"), ord("k"))
+#: keyframes still relinearised when a live run skips relinearisation (the older ones are
+#: held at their linearisation point: their cliques reach the root, the expensive part)
+RECENT_KEYFRAMES = 10
 _NAN9, _NAN6 = np.full((9, 9), np.nan), np.full((6, 6), np.nan)
 
 
@@ -110,6 +113,11 @@ class IncrementalStepper:
         self.prev = None  #: (Pose3, v, bias) of the last keyframe
         self._next_cov_t = -np.inf
         self._lm_stamp: dict[int, float] = {}
+        #: a live run falling behind: iSAM2 updates that relinearise only the newest
+        #: RECENT_KEYFRAMES keyframes (counted)
+        self.skip_relinearization = False
+        self.relinearizations_skipped = 0
+        self._old_keys = gtsam.KeyList() if not keep_graph and self.kind == "isam2" else None
 
     def step(self, kf: KeyframeInput, last: bool = False) -> KeyframeEstimate:
         """Add keyframe ``kf`` (``last``: the run's last keyframe, given a covariance)."""
@@ -190,7 +198,7 @@ class IncrementalStepper:
         for attempt in range(2):
             try:
                 if attempt == 0:
-                    self.solver.update(g, vals, stamps)
+                    self.solver.update(g, vals, stamps, self._no_relin())
                     updated = True
                 pose_, v_, b_ = self.solver.state(k)
                 c, cb = self._covariance(k, t, last)
@@ -207,9 +215,21 @@ class IncrementalStepper:
         if self.all_graph is not None:  # fixed-lag keeps no history: bounded memory
             self.all_graph.push_back(g)
         self.prev = (pose_, v_, b_)
+        if self._old_keys is not None and k >= RECENT_KEYFRAMES:
+            j = k - RECENT_KEYFRAMES
+            for key in (X(j), V(j), B(j)):
+                self._old_keys.push_back(key)
         lat = time.perf_counter() - t0
         return KeyframeEstimate(k, t, pose_.rotation().matrix(), pose_.translation(), v_,
                                 b_.gyroscope(), b_.accelerometer(), c, cb, lat)
+
+    def _no_relin(self):
+        """The keys held at their linearisation point in this update (None: relinearise as
+        configured)."""
+        if not self.skip_relinearization or self._old_keys is None or self._old_keys.empty():
+            return None
+        self.relinearizations_skipped += 1
+        return self._old_keys
 
     def _covariance(self, k: int, t: float, last: bool):
         if t >= self._next_cov_t - 1e-9 or last:

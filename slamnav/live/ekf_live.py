@@ -50,6 +50,11 @@ class TimedAid(Protocol):
 
 
 class LiveEkf:
+    #: set by the runner when processing falls behind; the EKF has nothing to skip
+    behind = False
+    #: every fix after the alignment is fused at its epoch (a latency, a published estimate)
+    fused = True
+
     def __init__(self, config: SlamnavConfig, meta: FlightMeta, aids: Sequence[TimedAid] = ()):
         self.config, self.cfg, self.meta = config, config.ekf, meta
         self.layout = build_layout(self.cfg, meta.imu_noise)
@@ -61,6 +66,29 @@ class LiveEkf:
     @property
     def aligned(self) -> bool:
         return self.st is not None
+
+    @property
+    def nav(self) -> np.ndarray:
+        """The latest posterior (lat, lon, h, v_n, q_nb)."""
+        return self.st.nav
+
+    @property
+    def sig_cols(self) -> dict[str, slice]:
+        """Where the bias sigmas sit in ``Row.sig`` (navigation first, 9)."""
+        out, k = {}, 9
+        for b in ("gyro_bias", "accel_bias"):
+            if self.layout.has(b):
+                out[b] = slice(k, k + 3)
+                k += 3
+        return out
+
+    def record_fields(self) -> dict:
+        """run.json's estimator part: alignment, counters, events."""
+        st = self.st
+        counters = dict(st.counters) if st is not None else {}
+        counters["gnss_before_alignment"] = self.gnss_before_alignment
+        return {"aligned": st is not None, "alignment": st.align.method if st is not None else None,
+                "counters": counters, "events": list(st.events) if st is not None else []}
 
     def push(self, s: Sample) -> list[Row]:
         """One sample of the time-ordered stream; returns the rows that became final."""

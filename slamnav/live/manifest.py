@@ -43,6 +43,8 @@ class SourceSection:
     start_timeout_s: float = 0.0
     #: the reorder buffer holds a sample until one this much later (stream clock, s) arrived
     reorder_window_s: float = 0.02
+    #: isam2: with a backlog above this (s) updates skip relinearisation (0: never)
+    behind_s: float = 1.0
     #: SCALED_IMU / RAW_IMU units: rad/s and m/s^2 per count (defaults: mrad/s and mG)
     gyro_scale: float = ImuScale.gyro
     accel_scale: float = ImuScale.accel
@@ -110,7 +112,8 @@ def load_live_manifest(path: str | Path) -> LiveSetup:
         raise manifest_error(f"unknown live format {s.format!r} (known: {', '.join(FORMATS)})",
                              path, "source.format")
     _check_streams(m, path)
-    for k in ("idle_timeout_s", "start_timeout_s", "reorder_window_s", "gyro_scale", "accel_scale"):
+    for k in ("idle_timeout_s", "start_timeout_s", "reorder_window_s", "behind_s", "gyro_scale",
+              "accel_scale"):
         v = getattr(s, k)
         if not (math.isfinite(v) and v >= 0):
             raise manifest_error(f"must be a finite number >= 0, got {v!r}", path, f"source.{k}")

@@ -64,11 +64,10 @@ def backlog_stats(st: LiveStats) -> dict:
             "per_second_max": [[float(a - t0), float(b)] for a, b in ser]}
 
 
-def live_record(setup, config: SlamnavConfig, ekf, counters, stats: LiveStats, csv, wall: float,
+def live_record(setup, config: SlamnavConfig, est, counters, stats: LiveStats, csv, wall: float,
                 time_ref_s: float, stopped_by: str, warnings: list, estimator: str) -> dict:
-    st = ekf.st
-    ekf_counters = dict(st.counters) if st is not None else {}
-    ekf_counters["gnss_before_alignment"] = ekf.gnss_before_alignment
+    """run.json of a live run; ``est``: the live estimator (its ``record_fields()``)."""
+    fields = est.record_fields()
     return {
         "estimator": estimator,
         "mode": "live",
@@ -79,15 +78,15 @@ def live_record(setup, config: SlamnavConfig, ekf, counters, stats: LiveStats, c
         "time_system": "gpst" if setup.source.format == "tail" else "file",
         "time_ref_s": time_ref_s,
         "stopped_by": stopped_by,
-        "aligned": st is not None,
-        "alignment": st.align.method if st is not None else None,
+        "aligned": fields["aligned"],
+        "alignment": fields["alignment"],
         "wall_time_s": wall,
         "trajectory_rows": csv.n_rows,
         "update_latency": latency_stats(stats.latencies_s),
         "backlog": backlog_stats(stats),
         "stream_counters": counters.as_dict(),
-        "counters": ekf_counters,
-        "events": [[t, s] for t, s in (st.events[:1000] if st is not None else [])],
+        "counters": fields["counters"],
+        "events": [[t, s] for t, s in fields["events"][:1000]],
         "warnings": warnings,
         "files": ["trajectory.csv", "live.csv"],
         "config": to_dict(config),

@@ -1,4 +1,4 @@
-"""``slamnav live MANIFEST --estimator ekf --out DIR``: source -> reorder buffer -> estimator ->
+"""``slamnav live MANIFEST --estimator ekf|isam2|fixed-lag --out DIR``: source -> reorder buffer -> estimator ->
 ``DIR/live.csv`` (+ ``--publish``, + the live rerun logger), until the end of the stream
 (``idle_timeout_s`` without a message), SIGINT or SIGTERM; then ``trajectory.csv`` and
 ``run.json`` are written through the run-folder life cycle (:mod:`slamnav.io.run_dir`)."""
@@ -29,7 +29,7 @@ from .source import mavlink_arrivals, open_connection, threaded
 log = logging.getLogger(__name__)
 
 LIVE_CSV = "live.csv"
-ESTIMATORS = ("ekf",)
+ESTIMATORS = ("ekf", "isam2", "fixed-lag")
 
 
 @dataclass(frozen=True)
@@ -94,14 +94,13 @@ def run_live(setup: LiveSetup, config: SlamnavConfig, out: str | Path,
 def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptions,
          logged) -> LiveSummary:
     counters, stop, stats = StreamCounters(), _Stop(), LiveStats()
-    ekf = LiveEkf(config, setup.meta)
+    est = _estimator(opts.estimator, config, setup)
     buf = ReorderBuffer(setup.source.reorder_window_s, counters)
-    warm_up(config, setup.meta)
     arrivals, close, clock = _open_source(setup, counters, stop)
     try:
         with output_errors(rf.out):  # live.csv appears once the source is open
             rf.out.mkdir(parents=True, exist_ok=True)
-            csv = LiveCsv(rf.out / LIVE_CSV, _sig_cols(ekf), config.output.rate_hz, opts.estimator)
+            csv = LiveCsv(rf.out / LIVE_CSV, est.sig_cols, config.output.rate_hz, opts.estimator)
         sinks = _Sinks(csv, opts, rf)
     except BaseException:
         close()
@@ -113,18 +112,18 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
                 csv.time_ref_s = _time_ref(clock)
                 if arr is not None:
                     for a in buf.push(arr):
-                        _process(a, ekf, sinks, stats)
+                        _process(a, est, sinks, stats, setup.source.behind_s)
                 sinks.tick(stats)
             for a in buf.flush():  # the end: their wait for a newer sample is no latency
-                _process(a, ekf, sinks, None)
-            sinks.rows(ekf.finish())
+                _process(a, est, sinks, None)
+            sinks.rows(est.finish())
     finally:
         close()
         sinks.close()
     wall = time.monotonic() - wall0
     with output_errors(rf.out):
         csv.copy_to(rf.staging / "trajectory.csv")
-        rec = live_record(setup, config, ekf, counters, stats, csv, wall, csv.time_ref_s,
+        rec = live_record(setup, config, est, counters, stats, csv, wall, csv.time_ref_s,
                           stop.why or "end of stream",
                           merge_warnings((), logged, [], []), opts.estimator)
         from ..pipeline import write_json
@@ -150,11 +149,15 @@ def _time_ref(clock) -> float:
     return float(clock.ref_s) if clock is not None and clock.ref_s is not None else 0.0
 
 
-def _process(a: Arrival, ekf: LiveEkf, sinks: "_Sinks", stats: LiveStats | None) -> None:
-    rows = ekf.push(a.sample)
+def _process(a: Arrival, est, sinks: "_Sinks", stats: LiveStats | None, behind_s: float = 0.0) -> None:
+    """One sample into the estimator; ``behind_s`` > 0: it is told when the sample's backlog
+    is above that (isam2 then skips relinearisation; no sample is ever skipped)."""
+    if stats is not None:
+        est.behind = behind_s > 0 and time.monotonic() - a.arrival_s > behind_s
+    rows = est.push(a.sample)
     now = time.monotonic()
-    if a.sample.kind == GNSS and ekf.aligned:
-        sinks.estimate(a.sample.t, ekf)
+    if a.sample.kind == GNSS and est.aligned and est.fused:
+        sinks.estimate(a.sample.t, est)
         if stats is not None:
             stats.latency(now - a.arrival_s)
     if stats is not None:
@@ -162,14 +165,14 @@ def _process(a: Arrival, ekf: LiveEkf, sinks: "_Sinks", stats: LiveStats | None)
     sinks.rows(rows)
 
 
-def _sig_cols(ekf: LiveEkf) -> dict[str, slice]:
-    """Where the bias sigmas sit in the stepper's sigma vector (navigation first, 9)."""
-    out, k = {}, 9
-    for b in ("gyro_bias", "accel_bias"):
-        if ekf.layout.has(b):
-            out[b] = slice(k, k + 3)
-            k += 3
-    return out
+def _estimator(name: str, config: SlamnavConfig, setup: LiveSetup):
+    """The live estimator, its compiled code loaded before the stream starts."""
+    if name == "ekf":
+        warm_up(config, setup.meta)
+        return LiveEkf(config, setup.meta)
+    from .graph_live import LiveGraph, warm_up as warm_up_graph
+    warm_up_graph(config, setup.meta, name)
+    return LiveGraph(config, setup.meta, name)
 
 
 class _Sinks:
@@ -193,9 +196,9 @@ class _Sinks:
         if rows:
             self._t = rows[-1].t
 
-    def estimate(self, t: float, ekf: LiveEkf) -> None:
+    def estimate(self, t: float, est) -> None:
         if self.pub is not None:
-            self.pub.send(t, ekf.st.nav)
+            self.pub.send(t, est.nav)
 
     def tick(self, stats: LiveStats) -> None:
         chunk = self.csv.flush_if_due()

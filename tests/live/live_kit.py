@@ -48,7 +48,7 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def live_manifest(folder: Path, port: int, log, idle_s: float = 1.5) -> Path:
+def live_manifest(folder: Path, port: int, log, idle_s: float = 1.5, behind_s: float = 1.0) -> Path:
     """A live manifest whose noise and lever arm are the simulated flight's."""
     n = log.meta.imu_noise
     la = [float(x) for x in log.meta.lever_arm_b]
@@ -58,6 +58,7 @@ url = "udp://127.0.0.1:{port}"
 format = "mavlink"
 idle_timeout_s = {idle_s}
 start_timeout_s = 60.0
+behind_s = {behind_s}
 [imu]
 noise = {{ preset = "{n.preset}" }}
 [gnss]
@@ -68,11 +69,11 @@ lever_arm_m = {la}
     return p
 
 
-def start_live(manifest: Path, out: Path, *extra: str) -> subprocess.Popen:
+def start_live(manifest: Path, out: Path, *extra: str, estimator: str = "ekf") -> subprocess.Popen:
     """``slamnav live`` in a process of its own, returned once its source is open (live.csv)."""
     env = dict(os.environ, PYTHONPATH=str(REPO))
     proc = subprocess.Popen([sys.executable, "-m", "slamnav", "-q", "live", str(manifest),
-                             "--estimator", "ekf", "--out", str(out), *extra], cwd=REPO, env=env,
+                             "--estimator", estimator, "--out", str(out), *extra], cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.monotonic()
     while not (out / "live.csv").exists():
@@ -120,3 +121,51 @@ def horizontal_rmse(est, truth) -> float:
     h = np.interp(est.t, truth.t, truth.lla[:, 2])
     d = geo.lla_diff_to_ned(est.lla, np.column_stack([lat, lon, h]))
     return float(np.sqrt(np.mean(np.sum(d[:, :2] ** 2, axis=1))))
+
+
+def replay_into_live(flight, folder: Path, opts, *extra: str, estimator: str = "ekf",
+                     behind_s: float = 1.0):
+    """``slamnav replay`` of ``flight`` with ``opts`` into a ``slamnav live`` process; returns
+    (its out folder, the replay summary)."""
+    from slamnav.live.replay import replay
+    folder.mkdir(parents=True, exist_ok=True)
+    port = free_udp_port()
+    out = folder / "live"
+    proc = start_live(live_manifest(folder, port, flight, behind_s=behind_s), out, *extra,
+                      estimator=estimator)
+    try:
+        s = replay(flight, f"udp://127.0.0.1:{port}", opts)
+        code, _, err = finish(proc)
+    finally:
+        proc.kill()
+    assert code == 0, err
+    return out, s
+
+
+def interrupted_run(flight, folder: Path, sig: str, estimator: str = "ekf") -> Path:
+    """A live run stopped by ``sig`` 9 s into a 2x replay; checks that it left complete outputs
+    (run.json, trajectory.csv, live.csv of whole rows) and returns its out folder."""
+    import threading
+    from slamnav.live.replay import ReplayOptions, replay
+    port = free_udp_port()
+    out = folder / "live"
+    proc = start_live(live_manifest(folder, port, flight, idle_s=30.0), out, estimator=estimator)
+    try:
+        th = threading.Thread(target=replay, args=(flight, f"udp://127.0.0.1:{port}",
+                                                   ReplayOptions(speed=2.0)), daemon=True)
+        th.start()
+        th.join(timeout=9.0)  # the flight is 30 s: at 2x still running after 9 s
+        interrupt(proc, sig)
+        code, _, err = finish(proc)
+    finally:
+        proc.kill()
+    assert code == 0, err
+    rec = run_json(out)
+    assert rec["stopped_by"] == sig
+    tr = trajectory(out / "trajectory.csv")
+    assert 0 < len(tr) < len(flight.imu)
+    text = (out / "live.csv").read_text()
+    assert text.endswith("\n")
+    assert len({len(line.split(",")) for line in text.splitlines()}) == 1
+    assert rec["trajectory_rows"] == len(tr)
+    return out

@@ -8,11 +8,11 @@ import pytest
 from slamnav.config import default_config
 from slamnav.ekf.estimator import make_estimator
 from slamnav.live.ekf_live import LiveEkf
-from slamnav.live.replay import ReplayOptions, log_samples, replay
+from slamnav.live.replay import ReplayOptions, log_samples
 from slamnav.pipeline import run_log_to_dir
 
-from live_kit import (finish, free_udp_port, horizontal_rmse, interrupt, live_manifest,
-                      max_differences, run_json, simulated_log, start_live, trajectory)
+from live_kit import (horizontal_rmse, interrupted_run, max_differences, replay_into_live,
+                      run_json, simulated_log, trajectory)
 
 SPEED = 5.0
 
@@ -30,17 +30,7 @@ def offline(flight, tmp_path_factory):
 
 
 def _live_run(flight, folder, opts: ReplayOptions, *extra):
-    folder.mkdir(parents=True, exist_ok=True)
-    port = free_udp_port()
-    out = folder / "live"
-    proc = start_live(live_manifest(folder, port, flight), out, *extra)
-    try:
-        s = replay(flight, f"udp://127.0.0.1:{port}", opts)
-        code, _, err = finish(proc)
-    finally:
-        proc.kill()
-    assert code == 0, err
-    return out, s
+    return replay_into_live(flight, folder, opts, *extra)
 
 
 def test_in_process_stepping_equals_run_forward(flight):
@@ -92,29 +82,7 @@ def test_loss_and_reordering_are_counted_and_tolerated(flight, tmp_path):
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 def test_interruption_leaves_complete_outputs(flight, tmp_path, sig):
-    port = free_udp_port()
-    out = tmp_path / "live"
-    proc = start_live(live_manifest(tmp_path, port, flight, idle_s=30.0), out)
-    try:
-        import threading
-        th = threading.Thread(target=replay, args=(flight, f"udp://127.0.0.1:{port}",
-                                                   ReplayOptions(speed=2.0)), daemon=True)
-        th.start()
-        th.join(timeout=9.0)  # the flight is 30 s: at 2x still running after 9 s
-        interrupt(proc, sig)
-        code, _, err = finish(proc)
-    finally:
-        proc.kill()
-    assert code == 0, err
-    rec = run_json(out)
-    assert rec["stopped_by"] == sig
-    tr = trajectory(out / "trajectory.csv")
-    assert 0 < len(tr) < len(flight.imu)
-    text = (out / "live.csv").read_text()
-    assert text.endswith("\n")
-    widths = {len(line.split(",")) for line in text.splitlines()}
-    assert len(widths) == 1
-    assert rec["trajectory_rows"] == len(tr)
+    interrupted_run(flight, tmp_path, sig)
 
 
 def test_live_recording_and_published_estimate(flight, tmp_path):

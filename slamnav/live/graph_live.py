@@ -1,0 +1,215 @@
+"""``isam2`` / ``fixed-lag`` driven by a live stream: the keyframes of
+:class:`slamnav.graph.live_problem.LiveProblem` into the offline solvers' stepper
+(:class:`slamnav.graph.stepper.IncrementalStepper`).
+
+The start: the stream is buffered until the IMU is :data:`START_S` past the first GNSS fix
+(longer while the initial heading is unknown, up to :data:`START_MAX_S`), then the start
+buffer's problem is built as ``slamnav run`` builds it. Rows (:class:`~slamnav.live.ekf_live.Row`)
+are the causal output of the offline run: between keyframes, forward strapdown integration
+from the latest keyframe estimate with its biases; sigmas from the latest covariance epoch. A
+keyframe's rows are final once the next keyframe is estimated.
+
+Falling behind (``behind``, set by the runner from the backlog): iSAM2 updates are made
+without relinearisation (``relinearizations_skipped``); no sample is dropped.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from ..config import SlamnavConfig
+from ..graph.live_problem import LiveProblem, check_live_config, pieces_as_segments
+from ..graph.output import KeyframeStates, nav_covariance, to_trajectory
+from ..graph.stepper import IncrementalStepper, KeyframeEstimate
+from ..types import FlightLog, FlightMeta, GnssFixes, ImuSamples
+from .ekf_live import Row
+from .samples import GnssSample, ImuSample, Sample
+
+log = logging.getLogger(__name__)
+
+START_S = 3.0
+START_MAX_S = 120.0
+_PRE_FIX_KEEP_S = 1.0
+#: the rows between keyframes are made at most this often (wall s; live.csv flushes every 1 s)
+ROWS_EVERY_S = 0.5
+#: bias sigmas in Row.sig after [pos_n, vel_n, tilt_n]
+SIG_COLS = {"gyro_bias": slice(9, 12), "accel_bias": slice(12, 15)}
+
+
+class LiveGraph:
+    def __init__(self, config: SlamnavConfig, meta: FlightMeta, name: str):
+        check_live_config(config.graph)
+        self.config, self.cfg, self.meta, self.name = config, config.graph, meta, name
+        self.problem: LiveProblem | None = None
+        self.st: IncrementalStepper | None = None
+        self._imu: list[ImuSample] = []
+        self._gnss: list[GnssSample] = []
+        self._tried = -np.inf
+        self._prev: KeyframeEstimate | None = None
+        self._sig: np.ndarray | None = None
+        self._held: Row | None = None
+        #: intervals whose rows are not made yet: (estimate at their start, sigmas, pieces)
+        self._pend: list = []
+        self._rows_wall = time.monotonic()
+        self.behind = False
+        #: the last fix pushed became a keyframe estimated at once (the runner's latency and
+        #: published estimate; a fix closer than keyframe_dt_s to the previous keyframe is not
+        #: one, a fix without its rate sample yet is estimated at the next IMU sample)
+        self.fused = False
+        self.gnss_before_alignment = 0
+
+    @property
+    def aligned(self) -> bool:
+        return self.st is not None
+
+    @property
+    def sig_cols(self) -> dict[str, slice]:
+        return SIG_COLS
+
+    @property
+    def nav(self) -> np.ndarray:
+        """The latest keyframe estimate as (lat, lon, h, v_n, q_nb)."""
+        return self._held.nav
+
+    def push(self, s: Sample) -> list[Row]:
+        if self.problem is None:
+            return self._buffer(s)
+        if isinstance(s, ImuSample):
+            return self._steps(self.problem.imu(s.t, s.gyro_b, s.accel_b))
+        kfs = self.problem.fix(s.t, s.lla, s.pos_sigma_n, s.vel_n, s.vel_sigma_n, s.quality)
+        self.fused = any(kf.fix_p_ant_n0 is not None for kf in kfs)
+        return self._steps(kfs)
+
+    def finish(self) -> list[Row]:
+        if self.problem is None:
+            return []
+        kfs = self.problem.finish()
+        out = []
+        for i, kf in enumerate(kfs):
+            out += self._step(kf, last=i == len(kfs) - 1)
+        return out + self._interval_rows() + [self._held]
+
+    # ---- the start
+    def _buffer(self, s: Sample) -> list[Row]:
+        if isinstance(s, ImuSample):
+            self._imu.append(s)
+            if not self._gnss:
+                while s.t - self._imu[0].t > _PRE_FIX_KEEP_S:
+                    self._imu.pop(0)
+        else:
+            self._gnss.append(s)
+        if not self._gnss or not isinstance(s, ImuSample):
+            return []
+        span = s.t - self._gnss[0].t
+        if span < START_S or s.t - self._tried < 1.0:
+            return []
+        self._tried = s.t
+        prob = LiveProblem(self._start_log(), self.cfg)
+        if any("initial yaw unknown" in e for _, e in prob.events) and span < START_MAX_S:
+            return []  # wait for a GNSS track
+        self.problem, self._imu, self._gnss = prob, [], []
+        self.st = IncrementalStepper(self.name, self.cfg, self.meta.imu_noise, prob.arm,
+                                     prob.t_last, keep_graph=False)
+        return self._steps(prob.start())
+
+    def _start_log(self) -> FlightLog:
+        im, gs = self._imu, self._gnss
+        imu = ImuSamples(np.array([x.t for x in im]), np.array([x.gyro_b for x in im]),
+                         np.array([x.accel_b for x in im]))
+        gnss = GnssFixes(np.array([x.t for x in gs]), np.array([x.lla for x in gs]),
+                         np.array([x.pos_sigma_n for x in gs]), np.array([x.vel_n for x in gs]),
+                         np.array([x.vel_sigma_n for x in gs]),
+                         np.array([x.quality for x in gs], dtype=np.int64))
+        self.gnss_before_alignment = int(np.sum(gnss.t < imu.t[0]))
+        return FlightLog(meta=self.meta, imu=imu, gnss=gnss)
+
+    # ---- keyframes
+    def _steps(self, kfs) -> list[Row]:
+        out = []
+        for kf in kfs:
+            out += self._step(kf)
+        return out
+
+    def _step(self, kf, last: bool = False) -> list[Row]:
+        self.st.skip_relinearization = self.behind
+        est = self.st.step(kf, last=last)
+        if self._prev is not None:  # the interval k-1 -> k, integrated from keyframe k-1
+            self._pend.append((self._prev, self._sig, self.problem.intervals.pop(kf.k)))
+        if np.isfinite(est.cov_xv).all() and np.isfinite(est.cov_b).all():
+            self._sig = self._sigmas(est)
+        self._prev = est
+        self._held = self._row_at(est)
+        if last or time.monotonic() - self._rows_wall >= ROWS_EVERY_S:
+            return self._interval_rows()
+        return []
+
+    def _sigmas(self, e: KeyframeEstimate) -> np.ndarray:
+        nav = nav_covariance(self.problem.frame, e.R[None], e.p[None], e.cov_xv[None])[0]
+        sd = np.sqrt(np.maximum(np.diag(nav), 0.0))
+        sb = np.sqrt(np.maximum(np.diag(e.cov_b), 0.0))  # [accel, gyro]
+        return np.r_[sd, sb[3:6], sb[0:3]]
+
+    def _par(self, e: KeyframeEstimate) -> np.ndarray:
+        par = np.zeros(18)
+        par[0:3], par[6:9] = e.bg, e.ba
+        return par
+
+    def _row_at(self, e: KeyframeEstimate) -> Row:
+        tr = to_trajectory(self.problem.frame, _states([e]), None, None, self.name, causal=True)
+        return Row(e.t, np.r_[tr.lla[0], tr.vel_n[0], tr.q_nb[0]], self._sig, self._par(e))
+
+    def _interval_rows(self) -> list[Row]:
+        """The causal rows of the pending intervals (without the one at the newest keyframe),
+        in one vectorised integration (one per interval costs 0.1 s: 2 ms per sample)."""
+        self._rows_wall = time.monotonic()
+        if not self._pend:
+            return []
+        es = [e for e, _, _ in self._pend] + [self._prev]
+        seg, imu = pieces_as_segments([p for _, _, p in self._pend])
+        tr = to_trajectory(self.problem.frame, _states(es), seg, imu, self.name, causal=True)
+        out = [Row(float(tr.t[m]), np.r_[tr.lla[m], tr.vel_n[m], tr.q_nb[m]],
+                   self._pend[i][1], self._par(self._pend[i][0]))
+               for m, i in enumerate(seg.interval)]
+        self._pend = []
+        return out
+
+    def record_fields(self) -> dict:
+        st = self.st
+        return {"aligned": st is not None,
+                "alignment": "graph start buffer" if st is not None else None,
+                "counters": self._counters(),
+                "events": list(self.problem.events) + st.book.events if st is not None else []}
+
+    def _counters(self) -> dict:
+        if self.st is None:
+            return {"gnss_before_alignment": self.gnss_before_alignment}
+        b, g = self.st.book, self.st.gate
+        return dict(self.problem.counters, solver_fallbacks=b.fallbacks, gnss_outliers=g.outliers,
+                    gnss_outliers_readmitted=g.forced,
+                    relinearizations_skipped=self.st.relinearizations_skipped,
+                    gnss_before_alignment=self.gnss_before_alignment)
+
+
+def _states(es) -> KeyframeStates:
+    return KeyframeStates(t=np.array([e.t for e in es]), R=np.array([e.R for e in es]),
+                          p=np.array([e.p for e in es]), v=np.array([e.v for e in es]),
+                          bg=np.array([e.bg for e in es]), ba=np.array([e.ba for e in es]))
+
+
+def warm_up(config: SlamnavConfig, meta: FlightMeta, name: str, rate_hz: float = 100.0) -> None:
+    """Run the live graph over a few seconds of a synthetic level flight north at 10 m/s (at
+    the equator), so that the modules and gtsam's first calls are loaded before the stream
+    starts: the start buffer's problem is built while the stream's samples queue up."""
+    lg = LiveGraph(config, meta, name)
+    f_b = np.array([0.0, 0.0, -9.78])
+    speed, n = 10.0, int((START_S + 3.0) * rate_hz)
+    for k in range(n):
+        t = k / rate_hz
+        lg.push(ImuSample(t, np.zeros(3), f_b))
+        if k % int(rate_hz / 5) == 0:
+            lla = np.array([speed * t / 6.378e6, 0.0, 0.0])
+            lg.push(GnssSample(t, lla, np.array([speed, 0.0, 0.0]), np.ones(3), np.full(3, 0.1), 1))
+    lg.finish()

@@ -1,0 +1,136 @@
+"""Live ``isam2`` / ``fixed-lag`` against the offline runs' causal outputs: in process sample by
+sample, and through real loopback UDP sockets (``slamnav replay`` at 5x into ``slamnav live``)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from slamnav.config import default_config
+from slamnav.errors import ConfigError
+from slamnav.graph.estimator import make_estimator
+from slamnav.io.run_dir import extra_trajectory_file
+from slamnav.live.graph_live import LiveGraph
+from slamnav.live.replay import ReplayOptions, log_samples
+from slamnav.pipeline import run_log_to_dir
+
+from live_kit import (horizontal_rmse, interrupted_run, max_differences, replay_into_live,
+                      run_json, simulated_log, trajectory)
+
+SPEED = 5.0
+NAMES = ("isam2", "fixed-lag")
+#: the file of each estimator's causal output in an offline run folder
+CAUSAL = {"isam2": "trajectory.csv", "fixed-lag": extra_trajectory_file("causal")}
+
+
+@pytest.fixture(scope="module")
+def flight():
+    return simulated_log()
+
+
+@pytest.fixture(scope="module")
+def offline(flight, tmp_path_factory):
+    out = {}
+    for name in NAMES:
+        d = tmp_path_factory.mktemp("offline") / name
+        run_log_to_dir(flight, name, d, default_config())
+        out[name] = trajectory(d / CAUSAL[name])
+    return out
+
+
+def _live_run(flight, folder, name, opts: ReplayOptions, behind_s: float = 0.0):
+    """A replay into ``slamnav live``; by default relinearisation is never skipped (the
+    comparisons are of the estimators; a loaded test machine must not change them), see
+    :func:`test_falling_behind_skips_relinearisation`."""
+    return replay_into_live(flight, folder, opts, estimator=name, behind_s=behind_s)
+
+
+def _with_outage(log, t0: float, t1: float):
+    g = log.gnss
+    return dataclasses.replace(log, gnss=g.select((g.t < t0) | (g.t > t1)))
+
+
+@pytest.mark.parametrize("outage", [False, True])
+@pytest.mark.parametrize("name", NAMES)
+def test_in_process_stepping_equals_offline_causal(flight, name, outage):
+    """Sample by sample, the live keyframes and the stepper give the offline causal output;
+    with a 6 s GNSS outage too (the outage keyframes are placed on the offline grid)."""
+    if outage:
+        flight = _with_outage(flight, 12.0, 18.0)
+    r = make_estimator(name).run(flight.without_truth(), default_config())
+    ref = r.trajectory if name == "isam2" else r.extra_trajectories["causal"]
+    lg = LiveGraph(default_config(), flight.meta, name)
+    rows = []
+    for s in log_samples(flight):
+        rows += lg.push(s)
+    rows += lg.finish()
+    assert np.array_equal([x.t for x in rows], ref.t)
+    nav = np.array([x.nav for x in rows])
+    assert np.max(np.abs(nav[:, 0:2] - ref.lla[:, 0:2])) < 1e-12  # rad: 6 µm
+    assert np.max(np.abs(nav[:, 2] - ref.lla[:, 2])) < 1e-6
+    assert np.max(np.abs(np.abs(np.sum(nav[:, 6:10] * ref.q_nb, axis=1)) - 1.0)) < 1e-10
+    assert np.max(np.abs(np.array([x.par for x in rows])[:, 0:3] - ref.gyro_bias)) < 1e-9
+    assert lg.record_fields()["counters"]["keyframes"] == r.diagnostics.counters["keyframes"]
+
+
+@pytest.mark.parametrize("setting", ["unmodelled_imu_errors", "estimate_imu_scale_misalignment"])
+def test_settings_not_available_live_are_refused(flight, setting):
+    cfg = default_config()
+    cfg = dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, **{setting: True}))
+    with pytest.raises(ConfigError, match=setting):
+        LiveGraph(cfg, flight.meta, "isam2")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_replay_into_live_equals_offline(flight, offline, tmp_path, name):
+    out, s = _live_run(flight, tmp_path, name, ReplayOptions(speed=SPEED))
+    rec = run_json(out)
+    live = trajectory(out / "trajectory.csv")
+    assert rec["estimator"] == name and rec["stopped_by"] == "end of stream"
+    assert rec["stream_counters"]["imu_received"] == len(flight.imu)
+    assert rec["stream_counters"]["gnss_received"] == len(flight.gnss)
+    assert len(live) > 0.95 * len(offline[name])
+    dp, dth = max_differences(live, offline[name])
+    assert dp < 0.5 and dth < 0.05, (dp, dth)
+    lat = rec["update_latency"]
+    assert lat["count"] > 0 and 0 < lat["median_s"] <= lat["p95_s"] <= lat["max_s"]
+    assert rec["counters"]["relinearizations_skipped"] == 0
+    assert (out / "live.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_loss_and_reordering_are_counted_and_tolerated(flight, tmp_path, name):
+    clean = horizontal_rmse(trajectory(_live_run(flight, tmp_path / "a", name,
+                                                 ReplayOptions(speed=SPEED))[0] / "trajectory.csv"),
+                            flight.truth)
+    out, s = _live_run(flight, tmp_path / "b", name,
+                       ReplayOptions(speed=SPEED, drop=0.05, reorder=0.01, seed=11))
+    rec = run_json(out)
+    c = rec["stream_counters"]
+    assert s.dropped > 0 and s.reordered > 0
+    assert c["imu_received"] + c["gnss_received"] == s.sent
+    assert c["reordered"] > 0 and c["imu_gaps"] > 0 and c["imu_samples_missing"] > 0
+    faulty = horizontal_rmse(trajectory(out / "trajectory.csv"), flight.truth)
+    assert faulty <= 1.5 * clean, (faulty, clean)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_interruption_leaves_complete_outputs(flight, tmp_path, name):
+    interrupted_run(flight, tmp_path, "SIGINT", estimator=name)
+
+
+def test_falling_behind_skips_relinearisation(flight, tmp_path):
+    """With a backlog threshold below the reorder buffer's own wait every isam2 update counts
+    as behind: relinearisation is skipped (all but the newest keyframes held at their
+    linearisation point), counted, no sample is lost, and the estimate stays usable."""
+    clean = horizontal_rmse(trajectory(_live_run(flight, tmp_path / "a", "isam2",
+                                                 ReplayOptions(speed=SPEED))[0] / "trajectory.csv"),
+                            flight.truth)
+    out, s = _live_run(flight, tmp_path / "b", "isam2", ReplayOptions(speed=SPEED), behind_s=1e-6)
+    rec = run_json(out)
+    assert rec["counters"]["relinearizations_skipped"] >= 0.7 * rec["counters"]["keyframes"]
+    assert rec["stream_counters"]["imu_received"] == len(flight.imu)
+    behind = horizontal_rmse(trajectory(out / "trajectory.csv"), flight.truth)
+    assert behind <= 1.5 * clean, (behind, clean)
