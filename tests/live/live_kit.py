@@ -169,3 +169,22 @@ def interrupted_run(flight, folder: Path, sig: str, estimator: str = "ekf") -> P
     assert len({len(line.split(",")) for line in text.splitlines()}) == 1
     assert rec["trajectory_rows"] == len(tr)
     return out
+
+
+def check_faults_tolerated(flight, folder: Path, **kw) -> dict:
+    """A clean and a ``--drop 0.05 --reorder 0.01`` replay at 5x (``kw``: of
+    :func:`replay_into_live`): the faults are counted, nothing is lost unseen, and the
+    horizontal RMSE is within 1.5x of the clean stream's. Returns the faulty run's run.json."""
+    from slamnav.live.replay import ReplayOptions
+    clean_out, _ = replay_into_live(flight, folder / "a", ReplayOptions(speed=5.0), **kw)
+    clean = horizontal_rmse(trajectory(clean_out / "trajectory.csv"), flight.truth)
+    out, s = replay_into_live(flight, folder / "b", ReplayOptions(speed=5.0, drop=0.05,
+                                                                  reorder=0.01, seed=11), **kw)
+    rec = run_json(out)
+    c = rec["stream_counters"]
+    assert s.dropped > 0 and s.reordered > 0
+    assert c["imu_received"] + c["gnss_received"] == s.sent
+    assert c["reordered"] > 0 and c["imu_gaps"] > 0 and c["imu_samples_missing"] > 0
+    faulty = horizontal_rmse(trajectory(out / "trajectory.csv"), flight.truth)
+    assert faulty <= 1.5 * clean, (faulty, clean)
+    return rec

@@ -11,8 +11,8 @@ from slamnav.live.ekf_live import LiveEkf
 from slamnav.live.replay import ReplayOptions, log_samples
 from slamnav.pipeline import run_log_to_dir
 
-from live_kit import (horizontal_rmse, interrupted_run, max_differences, replay_into_live,
-                      run_json, simulated_log, trajectory)
+from live_kit import (check_faults_tolerated, horizontal_rmse, interrupted_run, max_differences,
+                      replay_into_live, run_json, simulated_log, trajectory)
 
 SPEED = 5.0
 
@@ -66,18 +66,7 @@ def test_replay_into_live_equals_offline(flight, offline, tmp_path):
 
 
 def test_loss_and_reordering_are_counted_and_tolerated(flight, tmp_path):
-    clean = horizontal_rmse(trajectory(_live_run(flight, tmp_path / "a",
-                                                 ReplayOptions(speed=SPEED))[0] / "trajectory.csv"),
-                            flight.truth)
-    out, s = _live_run(flight, tmp_path / "b", ReplayOptions(speed=SPEED, drop=0.05,
-                                                             reorder=0.01, seed=11))
-    rec = run_json(out)
-    c = rec["stream_counters"]
-    assert s.dropped > 0 and s.reordered > 0
-    assert c["imu_received"] + c["gnss_received"] == s.sent
-    assert c["reordered"] > 0 and c["imu_gaps"] > 0 and c["imu_samples_missing"] > 0
-    faulty = horizontal_rmse(trajectory(out / "trajectory.csv"), flight.truth)
-    assert faulty <= 1.5 * clean, (faulty, clean)
+    check_faults_tolerated(flight, tmp_path)
 
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
