@@ -30,11 +30,11 @@ import gtsam
 import numpy as np
 
 from ..errors import ConfigError
-from ..types import FlightLog, GnssFixes, ImuSamples
+from ..types import FlightLog, GnssFixes
 from . import factors as fb
 from .gnss import gnss_in_frame
 from .imu import bias_to_gtsam, imu_factor, make_params, preintegrate
-from .keyframes import _TOL, ImuSegments, split_imu
+from .keyframes import _TOL, split_imu
 from .problem import _GRAVITY_REFRESH_M, _MAX_DIFF_S, _gnss_factors, build_problem, graph_bias_noise
 from .stepper import KeyframeInput
 
@@ -50,16 +50,6 @@ class Pieces:
     dt: np.ndarray
     gyro: np.ndarray
     accel: np.ndarray
-
-
-def pieces_as_segments(pieces) -> tuple[ImuSegments, ImuSamples]:
-    """Consecutive intervals' pieces as one ImuSegments over ImuSamples at the piece starts
-    (what :func:`~slamnav.graph.output.to_trajectory` integrates)."""
-    n = np.array([p.t0.size for p in pieces])
-    cat = [np.concatenate([getattr(p, a) for p in pieces]) for a in ("t0", "dt", "gyro", "accel")]
-    seg = ImuSegments(sample=np.arange(int(n.sum())), dt=cat[1], t0=cat[0],
-                      interval=np.repeat(np.arange(n.size), n), start=np.r_[0, np.cumsum(n)])
-    return seg, ImuSamples(cat[0], cat[2], cat[3])
 
 
 def check_live_config(cfg) -> None:

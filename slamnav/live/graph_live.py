@@ -21,8 +21,9 @@ import time
 import numpy as np
 
 from ..config import SlamnavConfig
-from ..graph.live_problem import LiveProblem, check_live_config, pieces_as_segments
-from ..graph.output import KeyframeStates, nav_covariance, to_trajectory
+from ..graph.live_output import integrate_interval, local_nav
+from ..graph.live_problem import LiveProblem, check_live_config
+from ..graph.output import nav_covariance
 from ..graph.stepper import IncrementalStepper, KeyframeEstimate
 from ..types import FlightLog, FlightMeta, GnssFixes, ImuSamples
 from .ekf_live import Row
@@ -158,21 +159,23 @@ class LiveGraph:
         return par
 
     def _row_at(self, e: KeyframeEstimate) -> Row:
-        tr = to_trajectory(self.problem.frame, _states([e]), None, None, self.name, causal=True)
-        return Row(e.t, np.r_[tr.lla[0], tr.vel_n[0], tr.q_nb[0]], self._sig, self._par(e))
+        lla, v_n, q = local_nav(self.problem.frame, e.R[None], e.p[None], e.v[None])
+        return Row(e.t, np.r_[lla[0], v_n[0], q[0]], self._sig, self._par(e))
 
     def _interval_rows(self) -> list[Row]:
-        """The causal rows of the pending intervals (without the one at the newest keyframe),
-        in one vectorised integration (one per interval costs 0.1 s: 2 ms per sample)."""
+        """The causal rows of the pending intervals (without the one at the newest keyframe)."""
         self._rows_wall = time.monotonic()
         if not self._pend:
             return []
-        es = [e for e, _, _ in self._pend] + [self._prev]
-        seg, imu = pieces_as_segments([p for _, _, p in self._pend])
-        tr = to_trajectory(self.problem.frame, _states(es), seg, imu, self.name, causal=True)
-        out = [Row(float(tr.t[m]), np.r_[tr.lla[m], tr.vel_n[m], tr.q_nb[m]],
-                   self._pend[i][1], self._par(self._pend[i][0]))
-               for m, i in enumerate(seg.interval)]
+        fr = self.problem.frame
+        states = [integrate_interval(fr, e.R, e.p, e.v, e.bg, e.ba, pc.dt, pc.gyro, pc.accel)
+                  for e, _, pc in self._pend]
+        lla, v_n, q = local_nav(fr, *(np.concatenate([s[i] for s in states]) for i in range(3)))
+        t = np.concatenate([pc.t0 for _, _, pc in self._pend])
+        which = np.repeat(np.arange(len(self._pend)), [pc.t0.size for _, _, pc in self._pend])
+        pars = [self._par(e) for e, _, _ in self._pend]
+        nav = np.hstack([lla, v_n, q])
+        out = [Row(float(t[m]), nav[m], self._pend[i][1], pars[i]) for m, i in enumerate(which)]
         self._pend = []
         return out
 
@@ -191,12 +194,6 @@ class LiveGraph:
                     gnss_outliers_readmitted=g.forced,
                     relinearizations_skipped=self.st.relinearizations_skipped,
                     gnss_before_alignment=self.gnss_before_alignment)
-
-
-def _states(es) -> KeyframeStates:
-    return KeyframeStates(t=np.array([e.t for e in es]), R=np.array([e.R for e in es]),
-                          p=np.array([e.p for e in es]), v=np.array([e.v for e in es]),
-                          bg=np.array([e.bg for e in es]), ba=np.array([e.ba for e in es]))
 
 
 def warm_up(config: SlamnavConfig, meta: FlightMeta, name: str, rate_hz: float = 100.0) -> None:
