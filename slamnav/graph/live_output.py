@@ -5,8 +5,9 @@ blending (Earth rate, Coriolis, the interval's normal gravity, from the keyframe
 its biases), arranged for one interval: the piece rotations ``exp(w dt)``, ``exp(-Omega dt)``
 of a whole interval in one vectorised call, then only 3x3 products per piece. ``fill_imu_rate``
 vectorises across intervals instead (a whole log's), which for one interval costs ~1.5 ms per
-piece (its per-step calls on one row); this ~20 us. Equal to it to rounding
-(tests/live/test_live_graph.py).
+piece (its per-step calls on one row); this ~45 us (measured in process on the shared machine).
+Equal to it to rounding (tests/live/test_live_graph.py: the live rows against the offline causal
+trajectory, 1e-12 rad).
 """
 
 from __future__ import annotations

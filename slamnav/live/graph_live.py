@@ -51,7 +51,6 @@ class LiveGraph:
         self._tried = -np.inf
         self._prev: KeyframeEstimate | None = None
         self._sig: np.ndarray | None = None
-        self._held: Row | None = None
         #: intervals whose rows are not made yet: (estimate at their start, sigmas, pieces)
         self._pend: list = []
         self._rows_wall = time.monotonic()
@@ -73,7 +72,7 @@ class LiveGraph:
     @property
     def nav(self) -> np.ndarray:
         """The latest keyframe estimate as (lat, lon, h, v_n, q_nb)."""
-        return self._held.nav
+        return self._row_at(self._prev).nav
 
     def push(self, s: Sample) -> list[Row]:
         if self.problem is None:
@@ -91,7 +90,7 @@ class LiveGraph:
         out = []
         for i, kf in enumerate(kfs):
             out += self._step(kf, last=i == len(kfs) - 1)
-        return out + self._interval_rows() + [self._held]
+        return out + self._interval_rows() + [self._row_at(self._prev)]
 
     # ---- the start
     def _buffer(self, s: Sample) -> list[Row]:
@@ -142,7 +141,6 @@ class LiveGraph:
         if np.isfinite(est.cov_xv).all() and np.isfinite(est.cov_b).all():
             self._sig = self._sigmas(est)
         self._prev = est
-        self._held = self._row_at(est)
         if last or time.monotonic() - self._rows_wall >= ROWS_EVERY_S:
             return self._interval_rows()
         return []
@@ -159,6 +157,7 @@ class LiveGraph:
         return par
 
     def _row_at(self, e: KeyframeEstimate) -> Row:
+        """The row at the newest keyframe ``e`` (its sigmas are the newest: ``_sig``)."""
         lla, v_n, q = local_nav(self.problem.frame, e.R[None], e.p[None], e.v[None])
         return Row(e.t, np.r_[lla[0], v_n[0], q[0]], self._sig, self._par(e))
 
