@@ -35,7 +35,8 @@ from . import factors as fb
 from .gnss import gnss_in_frame
 from .imu import bias_to_gtsam, imu_factor, make_params, preintegrate
 from .keyframes import _TOL, split_imu
-from .problem import _GRAVITY_REFRESH_M, _MAX_DIFF_S, _gnss_factors, build_problem, graph_bias_noise
+from ..imu_belief import graph_belief
+from .problem import _GRAVITY_REFRESH_M, _MAX_DIFF_S, _gnss_factors, build_problem
 from .stepper import KeyframeInput
 
 _UNSUPPORTED = ("unmodelled_imu_errors", "estimate_imu_scale_misalignment", "estimate_gnss_latency")
@@ -64,7 +65,7 @@ class LiveProblem:
         self.cfg = cfg
         prob = build_problem(prefix, cfg)
         self.frame, self.arm = prob.frame, prob.lever_arm_b
-        self.noise = graph_bias_noise(prefix.meta.imu_noise)
+        self.noise = graph_belief(prefix.meta.imu_noise, cfg)
         self.counters = dict(prob.counters)
         self.events, self.warnings, self.standstills = prob.events, prob.warnings, prob.standstills
         # the last keyframe at a fix clear of the buffer's end (the end rules of the offline
