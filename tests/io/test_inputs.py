@@ -105,7 +105,7 @@ def test_rtklib_truncated_last_line(tmp_path, caplog):
 def test_a_file_that_grew_after_its_size_was_taken(tmp_path, monkeypatch, limit, ok):
     """The file is read up to the size seen, then on up to the limit: a file that grew between
     the check and the read is read whole, or refused past the limit."""
-    import slamnav.io.inputs as inputs
+    import slamnav.file_guards as inputs
     p = tmp_path / "grown.txt"
     p.write_bytes(b"x" * 100)
     monkeypatch.setattr(inputs, "check_regular_file", lambda path, max_bytes, error: 10)
