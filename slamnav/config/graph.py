@@ -75,6 +75,12 @@ class GraphConfig:
     standstill_factors: bool = True
     zero_velocity_sigma_mps: float = 0.02
     zero_rotation_sigma_dph: float = 1.0
+    #: a car (manifest [vehicle] kind = "car"): the non-holonomic constraint as factors
+    #: (slamnav/graph/nhc_factors.py), their 1-sigma (m/s) and spacing (s); off by default: on
+    #: KITTI it cuts the outage maxima by 30 % but costs 10x the batch's time (Python factors)
+    nhc: bool = False
+    nhc_sigma_mps: float = 0.1
+    nhc_interval_s: float = 1.0
     #: Levenberg-Marquardt iteration cap (batch)
     lm_max_iterations: int = 50
     #: iSAM2 relinearisation thresholds per variable type (max-abs of the tangent delta):
@@ -152,7 +158,7 @@ class GraphConfig:
                    "isam2_relinearize_threshold", "landmark_min_parallax_deg",
                    "isam2_position_threshold_m", "isam2_velocity_threshold_mps",
                    "isam2_landmark_threshold_m", "isam2_wildfire_threshold",
-                   "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps",
+                   "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps", "nhc_sigma_mps", "nhc_interval_s",
                    "zero_rotation_sigma_dph", "landmark_online_window_s")
         if not (0.0 <= self.gnss_gate_prob < 1.0):
             c.fail("gnss_gate_prob", f"must be in [0, 1) (0 = no gate), got {self.gnss_gate_prob!r}")

@@ -26,7 +26,7 @@ from ..errors import EstimatorError
 from ..imu_belief import ImuBelief, graph_belief
 from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
 from ..ins.saturation import ImuRange, detect_saturation, warning_text
-from ..types import FlightLog
+from ..types import FlightLog, VehicleSpec
 from . import alignment, factors as fb, imu_calibration as ic, latency as lat
 from ..config.graph import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
@@ -34,6 +34,7 @@ from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyf
 from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,
                   preintegrate_const_bias, saturation_white_var, unmodelled_bias_var)
 from .keyframes import ImuSegments, select_keyframes, split_imu
+from .nhc_factors import nhc_factors
 from .standstill_factors import standstill_factors
 from .tangent import TangentFrame
 
@@ -430,6 +431,11 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         for k, fl in still_f.items():
             facs[k].extend(fl)
         counters.update(still_c)
+    vehicle = VehicleSpec.from_extra(log.meta.extra)
+    if cfg.nhc and vehicle is not None and vehicle.kind == "car":
+        for k, fl in nhc_factors(kf_t, vehicle.R_vb, cfg.nhc_sigma_mps, cfg.nhc_interval_s).items():
+            facs[k].extend(fl)
+            counters["nhc_factors"] = counters.get("nhc_factors", 0) + len(fl)
     warnings = _fault_warnings(sat, gfix, imu.t, counters)
     log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
     return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
