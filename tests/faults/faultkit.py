@@ -73,7 +73,10 @@ def slamnav(*args, cwd: Path, timeout: float = 240.0, preexec=None, signal_after
         if signal_after is not None:
             sig, delay = signal_after
             time.sleep(delay)
-            p.send_signal(sig)
+            # os.kill, not Popen.send_signal: that polls first and would reap a child that
+            # already finished, and the wait4 below would find no child
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p.pid, sig)
         _, status, ru = os.wait4(p.pid, 0)
         killer.cancel()
         p.returncode = os.waitstatus_to_exitcode(status)
