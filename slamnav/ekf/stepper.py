@@ -30,7 +30,7 @@ from . import _propagate
 from .adaptive_noise import InnovationNoise
 from .aids import Aid
 from ..config.ekf import EkfConfig
-from ..ins.heading_match import MAX_PAIRS, HeadingMatcher
+from ..ins.heading_match import HeadingMatcher
 from .fix_update import (EpsGuard, Fix, FixContext, course_usable, fuse_fix, heading_reset, inflate,
                          matched_heading_reset)
 from .gating import GateBook
@@ -192,7 +192,7 @@ class ForwardStepper:
                        f"{math.degrees(fit.d_yaw):+.1f} deg, 1-sigma {math.degrees(fit.sigma):.1f} deg)")
         if how is None and course_usable(fx.vel_n, fx.vel_sigma_n, cfg) and (
                 self.match is None or math.hypot(fx.vel_n[0], fx.vel_n[1]) >= cfg.align_min_speed_mps
-                or self.match.fit() is not None and self.match.fit().n >= MAX_PAIRS - 1):
+                or self.match.full):
             dx_ep += heading_reset(self.nav, self.P, fx.vel_n, sig_max)
             how = "heading initialised from the GNSS course"
         if how is None:

@@ -126,7 +126,7 @@ def estimated_path_jumps(tr: Trajectory, gnss: GnssFixes, lever_arm_b) -> TimeTa
     if len(g) < 2:
         return TimeTagJumps(np.zeros(0), np.zeros(0))
     C = _cumulative_path(tr)
-    Ct = np.column_stack([np.interp(g.t, tr.t, C[:, k]) for k in range(3)])
+    Ct = _path_at(tr, C, g.t)
     est = interpolate_trajectory(tr, g.t)
     arm_n = np.einsum("kij,j->ki", est.R_nb, np.asarray(lever_arm_b, float))
     path = np.diff(Ct, axis=0) + np.diff(arm_n, axis=0)
@@ -141,25 +141,27 @@ def estimated_path_jumps(tr: Trajectory, gnss: GnssFixes, lever_arm_b) -> TimeTa
         sig_v = np.sqrt(np.sum(v_end * v_end * sv ** 2, axis=1) / s2)
     sig_path = np.hypot(sig_v * np.diff(g.t), lat_sigma * np.linalg.norm(dv, axis=1))
     path = path - lat[:, None] * dv
-    return interval_jumps(g, path, _missed_segment_velocity(tr, C, g, r - lat[:, None] * dv, v_end),
-                          sig_path)
+    v_seg = _missed_segment_velocity(tr, C, Ct[1:], g.t[1:], r - lat[:, None] * dv, v_end, s2)
+    return interval_jumps(g, path, v_seg, sig_path)
 
 
-def _missed_segment_velocity(tr: Trajectory, C: np.ndarray, g: GnssFixes, r: np.ndarray,
-                             v_end: np.ndarray) -> np.ndarray:
+def _path_at(tr: Trajectory, C: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(len(t), 3) the cumulative path ``C`` of ``tr`` at times ``t`` (linear)."""
+    return np.column_stack([np.interp(t, tr.t, C[:, k]) for k in range(3)])
+
+
+def _missed_segment_velocity(tr: Trajectory, C: np.ndarray, C1: np.ndarray, t1: np.ndarray,
+                             r: np.ndarray, v_end: np.ndarray, s2: np.ndarray) -> np.ndarray:
     """The mean estimated velocity over the path a jump ``tau`` leaves out (from ``t - tau`` to
     ``t`` at the interval's end), with ``tau`` first from the end velocity: in a turn the
-    missed piece of path is not along the velocity at the tag (one refinement step)."""
-    s2 = np.sum(v_end * v_end, axis=1)
+    missed piece of path is not along the velocity at the tag (one refinement step). ``C1``:
+    the path at the interval ends ``t1``; ``s2``: the end velocities' squared norms."""
     with np.errstate(invalid="ignore", divide="ignore"):
         tau0 = np.sum(r * v_end, axis=1) / s2
-    t1 = g.t[1:]
     ok = np.isfinite(tau0) & (np.abs(tau0) >= 1e-3) & (np.abs(tau0) <= MAX_LATENCY_S)
     ta = np.clip(t1 - np.where(ok, tau0, 0.0), tr.t[0], tr.t[-1])
-    Ca = np.column_stack([np.interp(ta, tr.t, C[:, k]) for k in range(3)])
-    Cb = np.column_stack([np.interp(t1, tr.t, C[:, k]) for k in range(3)])
     with np.errstate(invalid="ignore", divide="ignore"):
-        v_seg = (Cb - Ca) / (t1 - ta)[:, None]
+        v_seg = (C1 - _path_at(tr, C, ta)) / (t1 - ta)[:, None]
     return np.where((ok & (np.abs(t1 - ta) >= 1e-3))[:, None], v_seg, v_end)
 
 

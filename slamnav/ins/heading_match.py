@@ -40,12 +40,17 @@ class HeadingFit:
     path_m: float  #: horizontal GNSS path over the pairs (m)
 
 
+def horizontal_force_increments(q_nb: np.ndarray, dvel_b: np.ndarray) -> np.ndarray:
+    """(K, 2) ``R_nb(q_k) dv_b,k`` north/east, per sample of a block (m/s)."""
+    R = quat_to_dcm(np.asarray(q_nb, float))
+    return np.einsum("kij,kj->ki", R[:, :2, :], np.asarray(dvel_b, float))
+
+
 def horizontal_force_increment(q_nb: np.ndarray, dvel_b: np.ndarray) -> np.ndarray:
     """(2,) ``sum_k (R_nb(q_k) dv_b,k)`` north/east over a block of samples (m/s)."""
     if len(dvel_b) == 0:
         return np.zeros(2)
-    R = quat_to_dcm(np.asarray(q_nb, float))
-    return np.einsum("kij,kj->i", R[:, :2, :], np.asarray(dvel_b, float))
+    return horizontal_force_increments(q_nb, dvel_b).sum(axis=0)
 
 
 def fit_heading(du: np.ndarray, dw: np.ndarray, noise_var: float = 0.0) -> tuple[float, float]:
@@ -79,14 +84,18 @@ class HeadingMatcher:
         the same result however a stream is cut into blocks)."""
         if len(dvel_b) == 0:
             return
-        R = quat_to_dcm(np.asarray(q_nb, float))
-        inc = np.einsum("kij,kj->ki", R[:, :2, :], np.asarray(dvel_b, float))
+        inc = horizontal_force_increments(q_nb, dvel_b)
         self.u = np.cumsum(np.vstack([self.u, inc]), axis=0)[-1]
 
     def add_fix(self, t: float, vel_n: np.ndarray, vel_sigma_n: np.ndarray) -> None:
         if np.all(np.isfinite(vel_n[:2])) and np.all(np.isfinite(vel_sigma_n[:2])):
             self._pairs.append((float(t), self.u.copy(), np.asarray(vel_n[:2], float).copy(),
                                 float(np.mean(np.asarray(vel_sigma_n[:2], float) ** 2))))
+
+    @property
+    def full(self) -> bool:
+        """The window holds ``MAX_PAIRS`` fixes (a straight steady track never converges)."""
+        return len(self._pairs) == MAX_PAIRS
 
     def fit(self) -> HeadingFit | None:
         if len(self._pairs) < MIN_PAIRS:
