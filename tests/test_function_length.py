@@ -15,8 +15,6 @@ MAX_LINES = 100
 
 #: "module:qualified.name" -> why it is still long
 ALLOWED_LONG: dict[str, str] = {
-    "slamnav.graph.problem:build_problem":
-        "the graph's assembly; to be split into named steps",
     "slamnav.ekf._propagate:propagate":
         "one compiled (numba) kernel over the whole propagation; a split changes the compiled "
         "code the speed figures of docs/performance.md were measured on",

@@ -25,7 +25,7 @@ from .. import frames
 from ..errors import EstimatorError
 from ..imu_belief import ImuBelief, graph_belief
 from ..ins.gnss_timing import time_tag_jumps, time_tag_warning
-from ..ins.saturation import ImuRange, detect_saturation, warning_text
+from ..ins.saturation import ImuRange, Saturation, detect_saturation, warning_text
 from ..types import FlightLog, VehicleSpec
 from . import alignment, factors as fb, imu_calibration as ic, latency as lat
 from ..config.graph import GraphConfig
@@ -264,13 +264,66 @@ def _add_aircraft(log, aircraft, cfg, kf_t, frame, ps, seg, facs, extra_values, 
     return extra_values, air.records
 
 
-def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
-                  progress_task=None, latency_breaks: tuple[float, ...] = (),
-                  aircraft=None) -> GraphProblem:
-    """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values
-    (``latency_breaks``: extra fix times that start a latency segment, :mod:`.latency`); with
-    ``aircraft`` (an :class:`~slamnav.config.aircraft.AircraftConfig`) the factors of the log's
-    barometer, magnetometer and airspeed (:mod:`.aircraft_factors`)."""
+@dataclass(frozen=True, eq=False)
+class ProblemSetup:
+    """What the assembly steps of :func:`build_problem` share: the fixes inside the IMU span in
+    the tangent frame, the keyframes and their IMU pieces, the IMU belief, the saturated samples
+    and the unmodelled-error densities."""
+
+    log: FlightLog
+    cfg: GraphConfig
+    gfix: object  #: the log's fixes inside the IMU span (:class:`~slamnav.types.GnssLog`)
+    frame: TangentFrame
+    g: GnssN0
+    kf_t: np.ndarray
+    seg: ImuSegments
+    fix: np.ndarray  #: per keyframe: its fix index in ``g`` (-1: none)
+    belief: ImuBelief
+    lever_arm_b: np.ndarray
+    sat: Saturation
+    unmodelled: tuple[np.ndarray, np.ndarray] | None  #: :func:`unmodelled_bias_densities`
+    kf_sample: np.ndarray  #: per keyframe: the IMU sample whose gyro gives the arm's velocity
+
+    @property
+    def K(self) -> int:
+        return int(self.kf_t.size)
+
+    @property
+    def t0(self) -> float:
+        return float(self.g.t[0])
+
+    @property
+    def calib(self) -> bool:
+        return bool(self.cfg.estimate_imu_scale_misalignment)
+
+    @property
+    def has_arm(self) -> bool:
+        return bool(np.any(self.lever_arm_b != 0.0))
+
+
+@dataclass(frozen=True, eq=False)
+class InitialPath:
+    """The causal dead-reckoning pass: per keyframe R_n0b, p_n0, v_n0 (arrays, filled in place by
+    :func:`~.air_initial.air_initial_values` with the aircraft sensors) and the (K-1)
+    preintegrations about zero bias."""
+
+    R_n0b: np.ndarray  #: (K, 3, 3)
+    p_n0: np.ndarray  #: (K, 3)
+    v_n0: np.ndarray  #: (K, 3)
+    pims: list
+
+
+@dataclass(frozen=True, eq=False)
+class _Gravity:
+    """The gravity vector at ``at`` and the preintegration parameters made with it."""
+
+    at: np.ndarray
+    g_n0: np.ndarray
+    params: object
+
+
+def _setup(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None) -> ProblemSetup:
+    """The fixes inside the IMU span, the tangent frame at the first, keyframes and IMU pieces."""
     if log.gnss is None or len(log.gnss) == 0:
         raise EstimatorError("the factor graph needs GNSS fixes to anchor its start (none in the log)")
     imu = log.imu
@@ -280,168 +333,250 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
     gfix = log.gnss.select(inside)
     frame = TangentFrame(gfix.lla[0])
     g = gnss_in_frame(gfix, frame)
-    t0, t1 = float(g.t[0]), float(imu.t[-1])
-    kf_t = select_keyframes(t0, t1, cfg.keyframe_dt_s, g.t, extra_keyframes)
+    kf_t = select_keyframes(float(g.t[0]), float(imu.t[-1]), cfg.keyframe_dt_s, g.t, extra_keyframes)
     if kf_t.size < 2:
         raise EstimatorError("flight too short for a factor graph (fewer than 2 keyframes)")
     seg = split_imu(imu.t, kf_t)
-    fix = fix_at_keyframes(g.t, kf_t)
     belief = graph_belief(log.meta.imu_noise, cfg)
-    arm = np.asarray(log.meta.lever_arm_b, float)
-    K = kf_t.size
-    R0, yaw_known = _initial_attitude(log, g, frame, t0, cfg)
-    extra = unmodelled_bias_densities(log, seg, belief, cfg)
-    sat = detect_saturation(imu.gyro, imu.accel, ImuRange.from_extra(log.meta.extra))
-    calib = cfg.estimate_imu_scale_misalignment
-    integrate = preintegrate_const_bias if calib else preintegrate
+    return ProblemSetup(
+        log=log, cfg=cfg, gfix=gfix, frame=frame, g=g, kf_t=kf_t, seg=seg,
+        fix=fix_at_keyframes(g.t, kf_t), belief=belief,
+        lever_arm_b=np.asarray(log.meta.lever_arm_b, float),
+        sat=detect_saturation(imu.gyro, imu.accel, ImuRange.from_extra(log.meta.extra)),
+        unmodelled=unmodelled_bias_densities(log, seg, belief, cfg),
+        kf_sample=np.clip(np.searchsorted(imu.t, kf_t), 0, len(imu) - 1))
+
+
+def _arm_velocity(s: ProblemSetup, k: int, R_n0b: np.ndarray) -> np.ndarray:
+    """The antenna's velocity relative to the body origin at keyframe ``k`` (n0)."""
+    if not s.has_arm:
+        return np.zeros(3)
+    w_nb_b = s.log.imu.gyro[int(s.kf_sample[k])] - R_n0b.T @ s.frame.omega_ie_n0
+    return fb.lever_arm_velocity_n0(R_n0b, w_nb_b, s.lever_arm_b)
+
+
+def _gravity_params(s: ProblemSetup, p_n0: np.ndarray, current: _Gravity | None) -> _Gravity:
+    """``current`` while within :data:`_GRAVITY_REFRESH_M` of where it was made, else new
+    parameters (one object per gravity vector, shared by the intervals that use it)."""
+    if current is None or np.linalg.norm(p_n0 - current.at) > _GRAVITY_REFRESH_M:
+        g_n0 = s.frame.gravity_n0(p_n0)
+        return _Gravity(p_n0.copy(), g_n0, make_params(s.belief, g_n0, s.frame.omega_ie_n0,
+                                                        s.cfg.integration_sigma))
+    return current
+
+
+def _interval_pim(s: ProblemSetup, k: int, grav: _Gravity):
+    """The preintegration (about zero bias) of interval k-1 -> k, with parameters weakened where
+    the interval has unmodelled-error density or saturated samples."""
+    sl = slice(s.seg.start[k - 1], s.seg.start[k])
+    smp = s.seg.sample[sl]
+    q_g = saturation_white_var(s.seg.dt[sl], s.sat.gyro[smp], s.sat.gyro_rail)
+    q_a = saturation_white_var(s.seg.dt[sl], s.sat.accel[smp], s.sat.accel_rail)
+    extra = s.unmodelled
+    ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
+    params = grav.params
+    if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
+        params = make_params(s.belief, grav.g_n0, s.frame.omega_ie_n0, s.cfg.integration_sigma,
+                             extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
+                             q_g, q_a)
+    integrate = preintegrate_const_bias if s.calib else preintegrate
+    imu = s.log.imu
+    return integrate(params, bias_to_gtsam(np.zeros(3), np.zeros(3)), imu.accel[smp],
+                     imu.gyro[smp], s.seg.dt[sl])
+
+
+def _reset_to_fix(s: ProblemSetup, k: int, state: gtsam.NavState):
+    """(R, p, v, state) at keyframe ``k``: the dead-reckoned state, its position (and velocity:
+    the fix's, else the causal mean since the previous fix) reset to the fix where there is one."""
+    R, p, v = state.attitude().matrix(), state.position(), state.velocity()
+    j, g = s.fix[k], s.g
+    if j < 0:
+        return R, p, v, state
+    p = g.p_ant_n0[j] - R @ s.lever_arm_b
+    if g.has_vel[j] and s.cfg.use_gnss_velocity:
+        v = g.v_ant_n0[j] - _arm_velocity(s, k, R)
+    elif j > 0 and g.t[j] - g.t[j - 1] <= _MAX_DIFF_S:
+        # no GNSS velocity: the (causal) mean velocity since the previous fix
+        v = (g.p_ant_n0[j] - g.p_ant_n0[j - 1]) / (g.t[j] - g.t[j - 1])
+    return R, p, v, gtsam.NavState(gtsam.Rot3(R), p, v)
+
+
+def _dead_reckon(s: ProblemSetup, R_start: np.ndarray, progress_task) -> InitialPath:
+    """The causal dead-reckoning pass from ``R_start`` at the first fix (see the module doc)."""
+    K, g = s.K, s.g
+    Rs, ps, vs = np.empty((K, 3, 3)), np.empty((K, 3)), np.empty((K, 3))
+    Rs[0] = R_start
+    ps[0] = g.p_ant_n0[s.fix[0]] - R_start @ s.lever_arm_b
+    v0 = _start_velocity(g, s.t0)
+    vs[0] = (v0 - _arm_velocity(s, 0, R_start)) if v0 is not None else np.zeros(3)
+    pims = []
+    grav = None
     zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
+    state = gtsam.NavState(gtsam.Rot3(Rs[0]), ps[0], vs[0])
+    for k in range(1, K):
+        grav = _gravity_params(s, ps[k - 1], grav)
+        pim = _interval_pim(s, k, grav)
+        pims.append(pim)
+        Rs[k], ps[k], vs[k], state = _reset_to_fix(s, k, pim.predict(state, zero))
+        if progress_task is not None and k % _PROGRESS_STEP == 0:
+            progress_task.advance(_PROGRESS_STEP)
+    if progress_task is not None:  # the last partial step: K - 1 intervals in all
+        progress_task.advance((K - 1) % _PROGRESS_STEP)
+    return InitialPath(Rs, ps, vs, pims)
 
-    has_arm = bool(np.any(arm != 0.0))
-    kf_sample = np.clip(np.searchsorted(imu.t, kf_t), 0, len(imu) - 1)
 
-    def arm_velocity(k, R):
-        if not has_arm:
-            return np.zeros(3)
-        i = int(kf_sample[k])
-        w_nb_b = imu.gyro[i] - R.T @ frame.omega_ie_n0
-        return fb.lever_arm_velocity_n0(R, w_nb_b, arm)
+def _track_heading_start(s: ProblemSetup, path: InitialPath, R0: np.ndarray) -> np.ndarray | None:
+    """``R0`` rotated about down so that the dead-reckoned heading matches the GNSS track at the
+    first keyframe with a usable one; None without such a keyframe."""
+    for k in range(s.K):
+        j = s.fix[k]
+        if j >= 0 and s.g.has_vel[j]:
+            p_ant = s.g.p_ant_n0[j]
+            yaw = alignment.track_yaw(s.frame.R_n0n(s.frame.to_lla(p_ant)).T @ s.g.v_ant_n0[j])
+            if yaw is not None:
+                R = path.R_n0b[k]
+                yaw_dr = math.atan2(R[1, 0], R[0, 0])
+                return frames.euler_to_dcm(np.array([0.0, 0.0, yaw - yaw_dr])) @ R0
+    return None
 
-    def build(R_start):
-        Rs, ps, vs = np.empty((K, 3, 3)), np.empty((K, 3)), np.empty((K, 3))
-        j0 = fix[0]
-        Rs[0] = R_start
-        ps[0] = g.p_ant_n0[j0] - R_start @ arm
-        v0 = _start_velocity(g, t0)
-        vs[0] = (v0 - arm_velocity(0, R_start)) if v0 is not None else np.zeros(3)
-        pims = []
-        g_at, g_vec, params = None, None, None
-        state = gtsam.NavState(gtsam.Rot3(Rs[0]), ps[0], vs[0])
-        for k in range(1, K):
-            if g_at is None or np.linalg.norm(ps[k - 1] - g_at) > _GRAVITY_REFRESH_M:
-                g_at, g_vec = ps[k - 1].copy(), frame.gravity_n0(ps[k - 1])
-                # one parameter object per gravity vector, shared by the intervals that use it
-                params = make_params(belief, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
-            p_k = params
-            s = slice(seg.start[k - 1], seg.start[k])
-            smp = seg.sample[s]
-            q_g = saturation_white_var(seg.dt[s], sat.gyro[smp], sat.gyro_rail)
-            q_a = saturation_white_var(seg.dt[s], sat.accel[smp], sat.accel_rail)
-            ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
-            if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
-                p_k = make_params(belief, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
-                                  extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
-                                  q_g, q_a)
-            pim = integrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])
-            pims.append(pim)
-            state = pim.predict(state, zero)
-            R, p, v = state.attitude().matrix(), state.position(), state.velocity()
-            j = fix[k]
-            if j >= 0:
-                p = g.p_ant_n0[j] - R @ arm
-                if g.has_vel[j] and cfg.use_gnss_velocity:
-                    v = g.v_ant_n0[j] - arm_velocity(k, R)
-                elif j > 0 and g.t[j] - g.t[j - 1] <= _MAX_DIFF_S:
-                    # no GNSS velocity: the (causal) mean velocity since the previous fix
-                    v = (g.p_ant_n0[j] - g.p_ant_n0[j - 1]) / (g.t[j] - g.t[j - 1])
-                state = gtsam.NavState(gtsam.Rot3(R), p, v)
-            Rs[k], ps[k], vs[k] = R, p, v
-            if progress_task is not None and k % _PROGRESS_STEP == 0:
-                progress_task.advance(_PROGRESS_STEP)
-        if progress_task is not None:  # the last partial step: K - 1 intervals in all
-            progress_task.advance((K - 1) % _PROGRESS_STEP)
-        return Rs, ps, vs, pims
 
+def _initial_path(s: ProblemSetup, progress_task) -> tuple[InitialPath, bool]:
+    """The dead-reckoning pass from the levelled start; without a GNSS track there, a second
+    pass from the heading of the first track. Returns (path, yaw_known)."""
+    R0, yaw_known = _initial_attitude(s.log, s.g, s.frame, s.t0, s.cfg)
     if progress_task is not None:
-        progress_task.set_total(K - 1)
+        progress_task.set_total(s.K - 1)
+    path = _dead_reckon(s, R0, progress_task)
+    if yaw_known:
+        return path, True
+    R0 = _track_heading_start(s, path, R0)
+    if R0 is None:
+        return path, False
+    if progress_task is not None:  # a second pass from the corrected heading
+        progress_task.set_total(2 * (s.K - 1))
+    return _dead_reckon(s, R0, progress_task), True
 
-    Rs, ps, vs, pims = build(R0)
-    if not yaw_known:
-        # heading at the first keyframe with a usable GNSS track, then rotate the start about down
-        for k in range(K):
-            j = fix[k]
-            if j >= 0 and g.has_vel[j]:
-                yaw = alignment.track_yaw(frame.R_n0n(frame.to_lla(g.p_ant_n0[j])).T @ g.v_ant_n0[j])
-                if yaw is not None:
-                    yaw_dr = math.atan2(Rs[k][1, 0], Rs[k][0, 0])
-                    R0 = frames.euler_to_dcm(np.array([0.0, 0.0, yaw - yaw_dr])) @ R0
-                    if progress_task is not None:  # a second pass from the corrected heading
-                        progress_task.set_total(2 * (K - 1))
-                    Rs, ps, vs, pims = build(R0)
-                    yaw_known = True
-                    break
-    if aircraft is not None:
-        from .air_initial import air_initial_values
-        air_initial_values(log, aircraft, frame, kf_t, fix, Rs, ps, vs)
-    events = []
-    if not yaw_known:
-        events.append((t0, "no GNSS track above 3 m/s: initial yaw unknown (loose prior)"))
 
-    # ---------------------------------------------------------------- factors per keyframe
-    facs: list[list] = [[] for _ in range(K)]
-    records: list[GnssFactorRecord] = []
+def _start_priors(s: ProblemSetup, path: InitialPath, yaw_known: bool, facs: list) -> list:
+    """The start-up pose, velocity and bias priors appended to ``facs[0]`` (the bias prior on
+    the slow bias with the estimated scale factors / misalignments, whose factors come too);
+    returns the per-keyframe extra initial values (empty without calibration)."""
+    cfg = s.cfg
     tilt = math.radians(cfg.prior_tilt_sigma_deg)
     yaw_sig = math.radians(cfg.prior_yaw_sigma_deg) if yaw_known else math.radians(90.0)
-    R_n0n0 = frame.R_n0n(frame.to_lla(ps[0]))
+    R_n0n0 = s.frame.R_n0n(s.frame.to_lla(path.p_n0[0]))
     att_cov = R_n0n0 @ np.diag([tilt**2, tilt**2, yaw_sig**2]) @ R_n0n0.T
     pos_cov = np.eye(3) * 100.0**2  # loose: the GNSS factor at k = 0 carries the position
-    facs[0].append(fb.pose_prior_factor(0, gtsam.Pose3(gtsam.Rot3(Rs[0]), ps[0]), att_cov, pos_cov))
-    has_v0 = fix[0] >= 0 and g.has_vel[fix[0]] and cfg.use_gnss_velocity
+    pose0 = gtsam.Pose3(gtsam.Rot3(path.R_n0b[0]), path.p_n0[0])
+    facs[0].append(fb.pose_prior_factor(0, pose0, att_cov, pos_cov))
+    has_v0 = s.fix[0] >= 0 and s.g.has_vel[s.fix[0]] and cfg.use_gnss_velocity
     vsig = 10.0 * cfg.prior_vel_sigma_mps if has_v0 else cfg.prior_vel_sigma_mps
-    facs[0].append(fb.velocity_prior_factor(0, vs[0], np.eye(3) * vsig**2))
+    facs[0].append(fb.velocity_prior_factor(0, path.v_n0[0], np.eye(3) * vsig**2))
     # start-up bias prior: the whole bias (turn-on and in-run); its random walk too (graph_belief)
-    extra_values: list = []
-    if calib:
-        extra_values = _calibration_factors(log, seg, kf_t, belief, facs)
-    else:
-        facs[0].append(fb.bias_prior_factor(0, zero, belief.accel_bias_prior_sigma,
-                                            belief.gyro_bias_prior_sigma))
-    lat_seg = None
-    if cfg.estimate_gnss_latency:
-        lat_seg = lat.fix_segments(g.t, cfg.gnss_latency_segment_s,
-                                   np.r_[time_tag_jumps(gfix).t, np.asarray(latency_breaks, float)])
-        extra_values = extra_values or [gtsam.Values() for _ in range(K)]
-        for s in range(int(lat_seg.max()) + 1 if lat_seg.size else 0):
-            extra_values[0].insert(lat.D(s), np.zeros(1))
-            facs[0].append(lat.latency_prior(s))
-    acc = _accelerations(log, seg, frame, Rs, ps) if cfg.estimate_gnss_latency else None
+    if s.calib:
+        return _calibration_factors(s.log, s.seg, s.kf_t, s.belief, facs)
+    facs[0].append(fb.bias_prior_factor(0, bias_to_gtsam(np.zeros(3), np.zeros(3)),
+                                        s.belief.accel_bias_prior_sigma,
+                                        s.belief.gyro_bias_prior_sigma))
+    return []
+
+
+def _latency_priors(s: ProblemSetup, latency_breaks: tuple[float, ...], facs: list,
+                    extra_values: list) -> tuple[np.ndarray | None, list]:
+    """With ``cfg.estimate_gnss_latency``: each fix's latency segment (:mod:`.latency`), the
+    segments' variables and priors at keyframe 0. Returns (segments or None, extra values)."""
+    if not s.cfg.estimate_gnss_latency:
+        return None, extra_values
+    lat_seg = lat.fix_segments(s.g.t, s.cfg.gnss_latency_segment_s,
+                               np.r_[time_tag_jumps(s.gfix).t, np.asarray(latency_breaks, float)])
+    extra_values = extra_values or [gtsam.Values() for _ in range(s.K)]
+    for j in range(int(lat_seg.max()) + 1 if lat_seg.size else 0):
+        extra_values[0].insert(lat.D(j), np.zeros(1))
+        facs[0].append(lat.latency_prior(j))
+    return lat_seg, extra_values
+
+
+def _imu_gnss_factors(s: ProblemSetup, path: InitialPath, lat_seg: np.ndarray | None,
+                      facs: list) -> tuple[list[GnssFactorRecord], dict]:
+    """Per keyframe: the IMU factor from the previous one and the GNSS factors of its fix,
+    appended to ``facs``; returns their records and the counters."""
+    acc = (_accelerations(s.log, s.seg, s.frame, path.R_n0b, path.p_n0)
+           if s.cfg.estimate_gnss_latency else None)
+    make_imu_factor = imu_factor_const_bias if s.calib else imu_factor
+    records: list[GnssFactorRecord] = []
     n_pos = n_vel = 0
-    for k in range(K):
+    for k in range(s.K):
         if k > 0:
-            facs[k].append((imu_factor_const_bias if calib else imu_factor)(k - 1, k, pims[k - 1]))
-        j = fix[k]
+            facs[k].append(make_imu_factor(k - 1, k, path.pims[k - 1]))
+        j = s.fix[k]
         if j < 0:
             continue
-        v_arm = arm_velocity(k, Rs[k]) if has_arm else np.zeros(3)
-        recs = _gnss_factors(k, int(j), g, arm, v_arm, cfg, acc[k] if acc is not None else None,
+        recs = _gnss_factors(k, int(j), s.g, s.lever_arm_b, _arm_velocity(s, k, path.R_n0b[k]),
+                             s.cfg, acc[k] if acc is not None else None,
                              int(lat_seg[j]) if lat_seg is not None else 0)
         facs[k] += [r.factor for r in recs]
         records += recs
         n_pos += 1
         n_vel += len(recs) - 1
-    counters = {"keyframes": K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
-                "gnss_fixes_unused": int(len(g.t) - n_pos), "imu_factors": K - 1}
+    counters = {"keyframes": s.K, "gnss_factors": n_pos, "gnss_velocity_factors": n_vel,
+                "gnss_fixes_unused": int(len(s.g.t) - n_pos), "imu_factors": s.K - 1}
+    return records, counters
+
+
+def _add_standstills(s: ProblemSetup, facs: list, counters: dict) -> tuple:
+    """The zero-velocity / zero-motion factors of the detected standstills appended to ``facs``;
+    returns the standstills."""
+    if not s.cfg.standstill_factors:
+        return ()
+    still_f, stills, still_c = standstill_factors(s.log, s.kf_t, s.cfg.zero_velocity_sigma_mps,
+                                                  s.cfg.zero_rotation_sigma_dph)
+    for k, fl in still_f.items():
+        facs[k].extend(fl)
+    counters.update(still_c)
+    return stills
+
+
+def _add_nhc(s: ProblemSetup, facs: list, counters: dict) -> None:
+    """A car's non-holonomic constraint factors appended to ``facs`` (with ``cfg.nhc``)."""
+    vehicle = VehicleSpec.from_extra(s.log.meta.extra)
+    if not (s.cfg.nhc and vehicle is not None and vehicle.kind == "car"):
+        return
+    for k, fl in nhc_factors(s.kf_t, vehicle.R_vb, s.cfg.nhc_sigma_mps, s.cfg.nhc_interval_s).items():
+        facs[k].extend(fl)
+        counters["nhc_factors"] = counters.get("nhc_factors", 0) + len(fl)
+
+
+def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray | None = None,
+                  progress_task=None, latency_breaks: tuple[float, ...] = (),
+                  aircraft=None) -> GraphProblem:
+    """Keyframes, preintegration, GNSS factors, priors and the dead-reckoning initial values
+    (``latency_breaks``: extra fix times that start a latency segment, :mod:`.latency`); with
+    ``aircraft`` (an :class:`~slamnav.config.aircraft.AircraftConfig`) the factors of the log's
+    barometer, magnetometer and airspeed (:mod:`.aircraft_factors`)."""
+    s = _setup(log, cfg, extra_keyframes)
+    path, yaw_known = _initial_path(s, progress_task)
+    if aircraft is not None:
+        from .air_initial import air_initial_values
+        air_initial_values(log, aircraft, s.frame, s.kf_t, s.fix, path.R_n0b, path.p_n0, path.v_n0)
+    events = [] if yaw_known else [
+        (s.t0, "no GNSS track above 3 m/s: initial yaw unknown (loose prior)")]
+    facs: list[list] = [[] for _ in range(s.K)]
+    extra_values = _start_priors(s, path, yaw_known, facs)
+    lat_seg, extra_values = _latency_priors(s, latency_breaks, facs, extra_values)
+    records, counters = _imu_gnss_factors(s, path, lat_seg, facs)
     air_records: list = []
     if aircraft is not None:
-        extra_values, air_records = _add_aircraft(log, aircraft, cfg, kf_t, frame, ps, seg, facs,
-                                                  extra_values, counters)
-    stills = ()
-    if cfg.standstill_factors:
-        still_f, stills, still_c = standstill_factors(log, kf_t, cfg.zero_velocity_sigma_mps,
-                                                      cfg.zero_rotation_sigma_dph)
-        for k, fl in still_f.items():
-            facs[k].extend(fl)
-        counters.update(still_c)
-    vehicle = VehicleSpec.from_extra(log.meta.extra)
-    if cfg.nhc and vehicle is not None and vehicle.kind == "car":
-        for k, fl in nhc_factors(kf_t, vehicle.R_vb, cfg.nhc_sigma_mps, cfg.nhc_interval_s).items():
-            facs[k].extend(fl)
-            counters["nhc_factors"] = counters.get("nhc_factors", 0) + len(fl)
-    warnings = _fault_warnings(sat, gfix, imu.t, counters)
-    log_.debug("graph problem: %d keyframes, %d GNSS position factors", K, n_pos)
-    return GraphProblem(frame=frame, kf_t=kf_t, seg=seg, gnss=g, fix_at_kf=fix, lever_arm_b=arm,
-                        factors=facs, pims=pims, init_R=Rs, init_p=ps, init_v=vs,
+        extra_values, air_records = _add_aircraft(log, aircraft, cfg, s.kf_t, s.frame, path.p_n0,
+                                                  s.seg, facs, extra_values, counters)
+    stills = _add_standstills(s, facs, counters)
+    _add_nhc(s, facs, counters)
+    warnings = _fault_warnings(s.sat, s.gfix, log.imu.t, counters)
+    log_.debug("graph problem: %d keyframes, %d GNSS position factors", s.K, counters["gnss_factors"])
+    return GraphProblem(frame=s.frame, kf_t=s.kf_t, seg=s.seg, gnss=s.g, fix_at_kf=s.fix,
+                        lever_arm_b=s.lever_arm_b, factors=facs, pims=path.pims,
+                        init_R=path.R_n0b, init_p=path.p_n0, init_v=path.v_n0,
                         gnss_records=records, counters=counters, events=events,
                         extra_values=extra_values, warnings=warnings, latency_segments=lat_seg,
                         aircraft_records=air_records, aircraft_gate_probability=(
                             aircraft.gate_probability if aircraft is not None else 0.0),
-                        standstills=tuple((s.t_start, s.t_end) for s in stills))
+                        standstills=tuple((t.t_start, t.t_end) for t in stills))
