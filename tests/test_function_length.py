@@ -13,12 +13,8 @@ import slamnav
 ROOT = Path(slamnav.__file__).parent
 MAX_LINES = 100
 
-#: "module:qualified.name" -> why it is still long
-ALLOWED_LONG: dict[str, str] = {
-    "slamnav.ekf._propagate:propagate":
-        "one compiled (numba) kernel over the whole propagation; a split changes the compiled "
-        "code the speed figures of docs/performance.md were measured on",
-}
+#: "module:qualified.name" -> why it is still long (none left: every function is split)
+ALLOWED_LONG: dict[str, str] = {}
 
 
 def long_functions(root: Path = ROOT, limit: int = MAX_LINES) -> dict[str, int]:
