@@ -89,16 +89,21 @@ def lla_rates(lat_rad, h_m, v_n):
 
 def lla_to_ecef(lla):
     """Geodetic (lat_rad, lon_rad, h_m) -> ECEF metres, ``(..., 3)``."""
-    lla = np.asarray(lla, dtype=float)
-    x, y, z = pymap3d.geodetic2ecef(lla[..., 0], lla[..., 1], lla[..., 2], ell=_ELL, deg=False)
-    return _stack3(x, y, z, lla.shape[:-1])
+    return _pymap3d(pymap3d.geodetic2ecef, lla)
 
 
 def ecef_to_lla(xyz):
     """ECEF metres -> geodetic (lat_rad, lon_rad, h_m), ``(..., 3)``."""
-    xyz = np.asarray(xyz, dtype=float)
-    lat, lon, h = pymap3d.ecef2geodetic(xyz[..., 0], xyz[..., 1], xyz[..., 2], ell=_ELL, deg=False)
-    return _stack3(lat, lon, h, xyz.shape[:-1])
+    return _pymap3d(pymap3d.ecef2geodetic, xyz)
+
+
+def _pymap3d(fn, x, origin_lla=None) -> np.ndarray:
+    """``fn`` (a pymap3d conversion, WGS-84, radians) on the last axis of ``x`` (``(..., 3)``),
+    about ``origin_lla`` for the local-frame ones."""
+    x = np.asarray(x, dtype=float)
+    about = () if origin_lla is None else tuple(np.asarray(origin_lla, dtype=float)[:3])
+    a, b, c = fn(x[..., 0], x[..., 1], x[..., 2], *about, ell=_ELL, deg=False)
+    return _stack3(a, b, c, x.shape[:-1])
 
 
 def _stack3(a, b, c, shape) -> np.ndarray:
@@ -123,20 +128,12 @@ def R_en(lat_rad, lon_rad):
 
 def lla_to_ned(lla, origin_lla):
     """Geodetic points -> local NED metres about ``origin_lla`` (tangent plane at the origin)."""
-    lla = np.asarray(lla, dtype=float)
-    o = np.asarray(origin_lla, dtype=float)
-    n, e, d = pymap3d.geodetic2ned(lla[..., 0], lla[..., 1], lla[..., 2], o[0], o[1], o[2],
-                                   ell=_ELL, deg=False)
-    return _stack3(n, e, d, lla.shape[:-1])
+    return _pymap3d(pymap3d.geodetic2ned, lla, origin_lla)
 
 
 def ned_to_lla(ned, origin_lla):
     """Local NED metres about ``origin_lla`` -> geodetic (lat_rad, lon_rad, h_m)."""
-    ned = np.asarray(ned, dtype=float)
-    o = np.asarray(origin_lla, dtype=float)
-    lat, lon, h = pymap3d.ned2geodetic(ned[..., 0], ned[..., 1], ned[..., 2], o[0], o[1], o[2],
-                                       ell=_ELL, deg=False)
-    return _stack3(lat, lon, h, ned.shape[:-1])
+    return _pymap3d(pymap3d.ned2geodetic, ned, origin_lla)
 
 
 def lla_to_enu(lla, origin_lla):

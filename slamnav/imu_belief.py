@@ -64,8 +64,7 @@ class ImuBelief:
 
     @property
     def bias_is_random_walk(self) -> bool:
-        tau = self.bias_corr_time_s
-        return math.isinf(tau) or tau > 1e7
+        return ImuNoiseSpec.is_random_walk(self.bias_corr_time_s)
 
 
 def misalign_sigma(configured_mrad: float | None, scale_sigma: float,

@@ -144,12 +144,17 @@ class ImuNoiseSpec:
         return hash(self._key())
 
     @staticmethod
+    def is_random_walk(tau: float) -> bool:
+        """A correlation time ``tau`` (s) infinite or beyond 1e7 s: the bias is a random walk."""
+        return math.isinf(tau) or tau > 1e7
+
+    @staticmethod
     def gauss_markov_density(sigma: float, tau: float) -> float:
         """Driving-noise density (unit/sqrt(s)) of a first-order Gauss-Markov process of
         stationary 1-sigma ``sigma`` and correlation time ``tau`` s: ``sigma sqrt(2 / tau)``;
         for a random walk (``tau`` infinite or > 1e7 s) the density that reaches ``sigma`` in
         one hour, ``sigma / 60``."""
-        if math.isinf(tau) or tau > 1e7:
+        if ImuNoiseSpec.is_random_walk(tau):
             return sigma / math.sqrt(3600.0)
         return sigma * math.sqrt(2.0 / tau)
 

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from ..geo import OMEGA_E
-from ..ins._kernels import quat_to_dcm_s, qmul_s, radii_s, rotvec_quat_s
+from ..ins._kernels import quat_to_dcm_s, qmul_s, radii_s, rotvec_quat_s, skew_into
 from ..types import G0_STD
 from ._linalg import cholesky, quad_form_inv, right_solve
 
@@ -50,13 +50,7 @@ def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ex
         H[i, i] = 1.0
         H[i, 3 + i] = dt_ext  # the antenna extrapolated by the velocity to the fix's time
         Rd[i] = psig[i] * psig[i]
-    # -[la x]
-    H[0, 7] = la[2]
-    H[0, 8] = -la[1]
-    H[1, 6] = -la[2]
-    H[1, 8] = la[0]
-    H[2, 6] = la[1]
-    H[2, 7] = -la[0]
+    skew_into(H, 0, 6, la, -1.0)  # -[la x]
     if use_vel:
         slat = math.sin(lat)
         clat = math.cos(lat)
@@ -74,20 +68,10 @@ def gnss_zhr(nav, fix_lla, fix_vel, psig, vsig, use_vel, lever, w_ib, f_b, dt_ex
             z[3 + i] = nav[3 + i] + lv[i] - fix_vel[i]
             H[3 + i, 3 + i] = 1.0
             Rd[3 + i] = vsig[i] * vsig[i]
-        H[3, 7] = lv[2]
-        H[3, 8] = -lv[1]
-        H[4, 6] = -lv[2]
-        H[4, 8] = lv[0]
-        H[5, 6] = lv[1]
-        H[5, 7] = -lv[0]
+        skew_into(H, 3, 6, lv, -1.0)  # -[lv x]
         # -R [l x] J_gyro
         Lx = np.zeros((3, 3))
-        Lx[0, 1] = -lever[2]
-        Lx[0, 2] = lever[1]
-        Lx[1, 0] = lever[2]
-        Lx[1, 2] = -lever[0]
-        Lx[2, 0] = -lever[1]
-        Lx[2, 1] = lever[0]
+        skew_into(Lx, 0, 0, lever, 1.0)
         RL = R @ Lx
         for s in range(par_index.size):
             j = par_index[s]

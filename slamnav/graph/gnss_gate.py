@@ -23,10 +23,7 @@ import gtsam
 import numpy as np
 
 from ..chi2 import chi2_ppf
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+from ..frames import skew
 
 
 def predicted_antenna(pose: gtsam.Pose3, v_n0: np.ndarray, pim, bias, lever_arm_b: np.ndarray

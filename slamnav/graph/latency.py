@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
-from .gnss_gate import skew
+from ..frames import skew
 from .keys import V, X
 
 LATENCY_PRIOR_S = 1.0

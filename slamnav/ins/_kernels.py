@@ -53,6 +53,19 @@ def radii_s(lat):
 
 
 @njit(cache=True)
+def skew_into(out, r0, c0, v, sign):
+    """Write ``sign * [v]x`` (``[v]x u = v x u``, :func:`slamnav.frames.skew`) into the
+    off-diagonal entries of the 3x3 block of ``out`` at row ``r0``, column ``c0``; ``sign`` is
+    +1.0 or -1.0 (exact: a product by one only flips the sign), the diagonal is left as it is."""
+    out[r0, c0 + 1] = -sign * v[2]
+    out[r0, c0 + 2] = sign * v[1]
+    out[r0 + 1, c0] = sign * v[2]
+    out[r0 + 1, c0 + 2] = -sign * v[0]
+    out[r0 + 2, c0] = -sign * v[1]
+    out[r0 + 2, c0 + 1] = sign * v[0]
+
+
+@njit(cache=True)
 def gravity_s(lat, h):
     s2 = math.sin(lat) ** 2
     g0 = GAMMA_E * (1.0 + K_SOMIGLIANA * s2) / math.sqrt(1.0 - E2 * s2)

@@ -47,6 +47,7 @@ from numba import njit
 
 from ..geo import A, E2, F, GAMMA_E, K_SOMIGLIANA, M_GRAV, OMEGA_E
 from ..types import G0_STD
+from ._kernels import skew_into
 
 PAPER_NAV_STATES = ("chi", "alpha", "beta", "dVx", "dVy", "dVz", "dphi", "dh", "dlambda")
 NED_NAV_STATES = ("dp_N", "dp_E", "dp_D", "dv_N", "dv_E", "dv_D", "dth_N", "dth_E", "dth_D")
@@ -119,12 +120,7 @@ def paper_F_kernel(lat, h, vx, vy, vz, fx, fy, fz, r_sph, exact, out):
     Jw[1, 7] = -vz * t / (r_n * r_n)
     Jw[2, 7] = vx / (r_m * r_m)
     # (1) attitude: e x w_M = -[w_M x] e, plus dw_M
-    out[0, 1] = w[2]
-    out[0, 2] = -w[1]
-    out[1, 0] = -w[2]
-    out[1, 2] = w[0]
-    out[2, 0] = w[1]
-    out[2, 1] = -w[0]
+    skew_into(out, 0, 0, w, -1.0)
     for i in range(3):
         for j in range(3, 9):
             out[i, j] += Jw[i, j]

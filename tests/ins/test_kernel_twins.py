@@ -36,3 +36,15 @@ def test_quaternion_to_dcm_rotvec_and_product(samples):
         np.testing.assert_allclose(R, frames.quat_to_dcm(qi), rtol=0, atol=1e-15)
         np.testing.assert_allclose(k.rotvec_quat_s(*pi), frames.rotvec_to_quat(pi), rtol=0, atol=1e-15)
         np.testing.assert_allclose(k.qmul_s(*qi, *qj), frames.quat_mul(qi, qj), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_skew_into_is_the_cross_product_matrix(sign):
+    rng = np.random.default_rng(11)
+    v, u = rng.normal(size=3), rng.normal(size=3)
+    out = np.full((5, 7), 9.0)
+    np.fill_diagonal(out[1:4, 2:5], 0.0)
+    k.skew_into(out, 1, 2, v, sign)
+    np.testing.assert_allclose(out[1:4, 2:5] @ u, sign * np.cross(v, u), rtol=1e-15, atol=1e-15)
+    np.testing.assert_array_equal(out[1:4, 2:5], sign * frames.skew(v))
+    assert (np.delete(np.delete(out, range(1, 4), 0), range(2, 5), 1) == 9.0).all()
