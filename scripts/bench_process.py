@@ -14,11 +14,18 @@ interleaved so that a shared machine's load hits both alike. ``--cold`` first ti
 run with an empty numba cache (the first run after an install). Each tree gets its own numba and
 bytecode caches in the temporary work folder (nothing is written into the checkouts).
 
+``--kfgins BIN`` also times the C++ KF-GINS (i2Nav-WHU, GPL-3; built outside the repository)
+on the same log, written in its input formats by :mod:`slamnav.io.kfgins` (IMU increments, GNSS
+positions, a YAML configuration with the manifest's noise preset and the truth's initial state),
+its runs interleaved with slamnav's ``ekf`` ones, and prints the ratio. Every contender's
+trajectory is checked against the simulator's truth (horizontal RMSE, final position error).
+
 ``--floor`` times the fixed start-up costs a run cannot go below, each in its own process
 (CPU, as the load of a shared machine stretches wall time): the interpreter, numpy, numba with
 one cached kernel call, the CLI framework, pyarrow, gtsam.
 
-    .venv/bin/python scripts/bench_process.py [--repeat 5] [--baseline ../main] [--cold] [--floor]
+    .venv/bin/python scripts/bench_process.py [--repeat 5] [--estimators ekf,batch] [--baseline ../main]
+        [--kfgins PATH/TO/KF-GINS] [--cold] [--floor]
 """
 
 from __future__ import annotations
@@ -36,28 +43,38 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS_S = {"ekf": 2.0, "batch": 3.0}
 TARGET_RSS_MB = 200.0
+#: GPS seconds of the log's first sample (slamnav.sim.textlog_case.GPS_START_S; not imported,
+#: so that this process stays small)
+GPS_START_S = 1_440_288_000
 
 
-def write_log(folder: Path) -> Path:
-    """The benchmark log, written by a child process: this process stays small, since a child's
-    peak RSS (``wait4``) starts from the size of the process it was forked from."""
+def write_log(folder: Path, kfgins: bool) -> Path:
+    """The benchmark log (and its truth, and with ``kfgins`` the same log in KF-GINS's formats),
+    written by a child process: this process stays small, since a child's peak RSS (``wait4``)
+    starts from the size of the process it was forked from."""
     code = ("import sys; from pathlib import Path; from slamnav.sim.textlog_case import "
-            "write_car_size_log; print(write_car_size_log(Path(sys.argv[1])))")
-    out = subprocess.run([sys.executable, "-c", code, str(folder)], check=True,
+            "write_car_size_case; print(write_car_size_case(Path(sys.argv[1]), "
+            "kfgins=sys.argv[2] == '1'))")
+    out = subprocess.run([sys.executable, "-c", code, str(folder), str(int(kfgins))], check=True,
                          capture_output=True, text=True)
     return Path(out.stdout.strip().splitlines()[-1])
+
+
+def timed(cmd: list[str], cwd: Path, env: dict) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak RSS MB) of one whole process (``os.wait4``)."""
+    t0 = time.perf_counter()
+    p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL)
+    _, status, ru = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed (in {cwd})")
+    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0
 
 
 def run_once(tree: Tree, manifest: Path, est: str, out: Path) -> tuple[float, float, float]:
     """(wall s, CPU s, peak RSS MB) of one whole ``slamnav run`` process."""
     cmd = [sys.executable, "-m", "slamnav", "-q", "run", str(manifest), "-e", est, "--out", str(out)]
-    t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, cwd=tree.code, env=tree.env, stdout=subprocess.DEVNULL)
-    _, status, ru = os.wait4(p.pid, 0)
-    wall = time.perf_counter() - t0
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed (in {tree.code})")
-    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0
+    return timed(cmd, tree.code, tree.env)
 
 
 def phases(out: Path) -> str:
@@ -82,22 +99,98 @@ class Tree:
             self.env["PYTHONPYCACHEPREFIX"] = str(work / f"pyc-{label}")
 
 
-def bench(trees, manifest: Path, est: str, repeat: int, work: Path) -> None:
-    """Runs of the trees interleaved (a, b, a, b, ...) so that the machine's load hits all alike."""
-    rows = {t.label: [] for t in trees}
-    for t in trees:
-        run_once(t, manifest, est, work / f"{t.label}-{est}")  # warm-up: numba cache, OS cache
+class SlamnavRun:
+    """One estimator of one tree: ``python -m slamnav -q run flight.toml -e EST``."""
+
+    def __init__(self, tree: Tree, manifest: Path, est: str, work: Path):
+        self.tree, self.manifest, self.est = tree, manifest, est
+        self.label, self.out = tree.label, work / f"{tree.label}-{est}"
+
+    def run(self) -> tuple[float, float, float]:
+        return run_once(self.tree, self.manifest, self.est, self.out)
+
+    def phases(self) -> str:
+        return phases(self.out)
+
+    def positions(self):
+        """(GPS s, lat deg, lon deg, h m) of trajectory.csv."""
+        import numpy as np
+
+        rows = np.loadtxt(self.out / "trajectory.csv", delimiter=",", skiprows=1, usecols=(0, 1, 2, 3))
+        return rows.T
+
+
+class KfGinsRun:
+    """KF-GINS (``--kfgins``) on the same log, in its formats (``slamnav.io.kfgins``): its whole
+    process ``KF-GINS kf-gins.yaml``, timed as slamnav's are; set against slamnav's ``ekf``."""
+
+    label, est = "KF-GINS", "ekf"
+
+    def __init__(self, binary: Path, folder: Path):
+        self.binary, self.folder = binary, folder
+
+    def run(self) -> tuple[float, float, float]:
+        return timed([str(self.binary), str(self.folder / "kf-gins.yaml")], self.folder, dict(os.environ))
+
+    def phases(self) -> str:
+        return "(C++, 21 states; outputs: navigation, IMU errors and sigmas at the IMU rate)"
+
+    def positions(self):
+        """(GPS s, lat deg, lon deg, h m) of its navigation result (GPS week, seconds of week)."""
+        import numpy as np
+
+        nav = np.loadtxt(self.folder / "output" / "KF_GINS_Navresult.nav", usecols=(1, 2, 3, 4))
+        week_start = GPS_START_S - GPS_START_S % 604_800
+        return nav[:, 0] + week_start, nav[:, 1], nav[:, 2], nav[:, 3]
+
+
+def accuracy(contender, truth_npz: Path) -> str:
+    """Horizontal RMSE and final position error (NED, m) against the simulator's truth."""
+    import numpy as np
+    import pymap3d
+
+    truth = np.load(truth_npz)
+    t, lat, lon, h = contender.positions()
+    ref = [np.interp(t, truth["t"], truth["lla"][:, j]) for j in range(3)]
+    e = np.array(pymap3d.geodetic2ned(lat, lon, h, np.degrees(ref[0]), np.degrees(ref[1]), ref[2])).T
+    hrmse = float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2)))
+    return f"horizontal RMSE {hrmse:.2f} m, final error {np.linalg.norm(e[-1]):.2f} m"
+
+
+def bench(contenders, repeat: int) -> dict:
+    """Runs interleaved (a, b, a, b, ...) so that the machine's load hits all alike, after one
+    untimed warm-up run each (numba cache, OS cache); returns {label: [(wall, cpu, rss), ...]}."""
+    rows = {c.label: [] for c in contenders}
+    for c in contenders:
+        c.run()
     for _ in range(repeat):
-        for t in trees:
-            rows[t.label].append(run_once(t, manifest, est, work / f"{t.label}-{est}"))
-    for t in trees:
-        wall, cpu, rss = zip(*rows[t.label])
+        for c in contenders:
+            rows[c.label].append(c.run())
+    return rows
+
+
+def report(contenders, rows: dict, truth_npz: Path) -> dict:
+    """One line per contender; returns {label: (wall median, CPU median)}."""
+    medians = {}
+    for c in contenders:
+        wall, cpu, rss = zip(*rows[c.label])
         med = statistics.median(wall)
-        bar = TARGETS_S.get(est)
-        verdict = "" if bar is None else f"  (target <= {bar:.1f} s: {'ok' if med <= bar else 'MISSED'})"
-        print(f"{t.label:9s} {est:6s} wall median {med:5.2f} s [{min(wall):.2f}..{max(wall):.2f}]  "
-              f"CPU median {statistics.median(cpu):5.2f} s  peak RSS {max(rss):4.0f} MB{verdict}")
-        print(f"{'':16s} phases (last run): {phases(work / f'{t.label}-{est}')}")
+        medians[c.label] = (med, statistics.median(cpu))
+        bar = TARGETS_S.get(c.est) if isinstance(c, SlamnavRun) else None
+        verdict = "" if bar is None else (f"  target <= {bar:.1f} s: {'ok' if med <= bar else 'MISSED'}"
+                                          f", RSS {'ok' if max(rss) <= TARGET_RSS_MB else 'MISSED'}")
+        print(f"{c.label:9s} {c.est:6s} wall median {med:5.2f} s [{min(wall):.2f}..{max(wall):.2f}]  "
+              f"CPU median {medians[c.label][1]:5.2f} s  peak RSS {max(rss):4.0f} MB{verdict}")
+        print(f"{'':16s} phases (last run): {c.phases()}")
+        print(f"{'':16s} accuracy: {accuracy(c, truth_npz)}")
+    return medians
+
+
+def ratios(medians: dict) -> None:
+    ref = medians.get("KF-GINS")
+    for label, (wall, cpu) in medians.items():
+        if ref is not None and label != "KF-GINS":
+            print(f"{label:9s} ekf / KF-GINS: wall {wall / ref[0]:.2f}x, CPU {cpu / ref[1]:.2f}x")
 
 
 def cold_first_run(tree: Tree, manifest: Path, work: Path) -> None:
@@ -155,21 +248,31 @@ def main(argv=None) -> int:
                     help="also time the fixed start-up costs (numpy, numba, typer, pyarrow, gtsam)")
     ap.add_argument("--no-bytecode", action="store_true",
                     help="keep the caller's PYTHONDONTWRITEBYTECODE (sources compiled every run)")
+    ap.add_argument("--kfgins", type=Path, default=None, metavar="BIN",
+                    help="also time the C++ KF-GINS binary against ekf, on the same log in its formats")
     args = ap.parse_args(argv)
+    if args.kfgins is not None and not os.access(args.kfgins, os.X_OK):
+        ap.error(f"--kfgins {args.kfgins}: not an executable file")
+    if args.kfgins is not None:
+        args.kfgins = args.kfgins.resolve()
     estimators = args.estimators.split(",")
     trees = [("this", ROOT)] + ([("baseline", args.baseline.resolve())] if args.baseline else [])
     with tempfile.TemporaryDirectory(prefix="bench_process_") as tmp:
         work = Path(tmp)
-        manifest = write_log(work / "log")
+        manifest = write_log(work / "log", args.kfgins is not None)
         print(f"log: {manifest.parent} ({(manifest.parent / 'imu.csv').stat().st_size / 1e6:.1f} MB "
-              f"IMU CSV); python {sys.executable}")
+              f"IMU CSV); python {sys.executable}; load average {os.getloadavg()[0]:.1f}")
         trees = [Tree(label, code, work, not args.no_bytecode) for label, code in trees]
         for t in trees if args.cold else ():
             cold_first_run(t, manifest, work)
         for est in estimators:
-            bench(trees, manifest, est, args.repeat, work)
+            contenders = [SlamnavRun(t, manifest, est, work) for t in trees]
+            if est == "ekf" and args.kfgins is not None:
+                contenders.append(KfGinsRun(args.kfgins, manifest.parent / "kfgins"))
+            ratios(report(contenders, bench(contenders, args.repeat), manifest.parent / "truth.npz"))
         if args.floor:
             floor(trees[0], work, args.repeat)
+        print(f"load average at the end {os.getloadavg()[0]:.1f}")
     return 0
 
 

@@ -11,6 +11,10 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import numpy as np
+
+from ..imu_presets import preset
+from ..io.kfgins import write_kfgins_inputs
 from ..io.text_log import write_text_log
 from .scenario import LandmarksSpec, Scenario
 from .scenario_io import load_scenario, scenario_path
@@ -33,3 +37,17 @@ def write_car_size_log(out_dir, *, seed: int = 0, duration_s: float = 510.0) -> 
     """Simulate and write the log; returns the manifest's path."""
     log = simulate(car_size_scenario(), seed=seed, duration_s=duration_s)
     return write_text_log(log, out_dir, gps_start_s=GPS_START_S, noise_preset=IMU_GRADE)
+
+
+def write_car_size_case(out_dir, *, kfgins: bool = False, seed: int = 0,
+                        duration_s: float = 510.0) -> Path:
+    """The log of :func:`write_car_size_log`, plus its truth (``truth.npz``: GPS seconds ``t``,
+    ``lla`` in rad, rad, m) and, with ``kfgins``, the same log in KF-GINS's input formats in
+    ``kfgins/`` (:mod:`slamnav.io.kfgins`); returns the manifest's path."""
+    log = simulate(car_size_scenario(), seed=seed, duration_s=duration_s)
+    out = Path(out_dir)
+    manifest = write_text_log(log, out, gps_start_s=GPS_START_S, noise_preset=IMU_GRADE)
+    np.savez(out / "truth.npz", t=log.truth.t + GPS_START_S, lla=log.truth.lla)
+    if kfgins:
+        write_kfgins_inputs(log, out / "kfgins", gps_start_s=GPS_START_S, noise=preset(IMU_GRADE))
+    return manifest
