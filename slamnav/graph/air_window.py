@@ -32,10 +32,17 @@ from dataclasses import dataclass
 
 import gtsam
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .aircraft_errors import air_errors, heading_errors
 
+
+
+def _rotvec_to_dcm(rv: np.ndarray) -> np.ndarray:
+    """scipy's ``Rotation.from_rotvec(rv).as_matrix()``, scipy.spatial imported at the first
+    call: its import costs 0.3-1 s of CPU per process, and a graph run without aircraft sensors
+    (which imports this module all the same) never calls it (docs/performance.md)."""
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_rotvec(rv).as_matrix()
 
 @dataclass(frozen=True)
 class ImuTrack:
@@ -52,7 +59,7 @@ class ImuTrack:
     @classmethod
     def from_segments(cls, seg, gyro, accel) -> "ImuTrack":
         w, f = gyro[seg.sample], accel[seg.sample]
-        dR = Rotation.from_rotvec(w * seg.dt[:, None]).as_matrix()
+        dR = _rotvec_to_dcm(w * seg.dt[:, None])
         P = seg.dt.size
         R_cum, V_cum = np.empty((P + 1, 3, 3)), np.zeros((P + 1, 3))
         R_cum[0] = np.eye(3)
@@ -67,7 +74,7 @@ class ImuTrack:
         j = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2)
         h = t - self.t[j]
         R0 = self.R_cum[j]
-        R = R0 @ Rotation.from_rotvec(self.gyro[j] * h[:, None]).as_matrix()
+        R = R0 @ _rotvec_to_dcm(self.gyro[j] * h[:, None])
         return R, self.V_cum[j] + np.einsum("nij,nj->ni", R0, self.accel[j]) * h[:, None]
 
     def increments(self, t_a: float, t):
