@@ -12,8 +12,6 @@ outlier must not widen the noise that would reject the next one)."""
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from ..chi2 import chi2_ppf
@@ -24,23 +22,33 @@ SIGNIFICANCE = 0.99  #: the claim is kept unless the innovations contradict it a
 
 
 class InnovationNoise:
+    """The window: two (window, 3) arrays, oldest row first (the order a deque of the rows had:
+    ``np.mean`` of the same rows in the same order, to the bit), with no per-fix conversion of a
+    deque of arrays (~60 us per fix, 0.1 s of a 2 000-fix run)."""
+
     def __init__(self, window: int = WINDOW):
-        self._nu2: deque = deque(maxlen=window)
-        self._hph: deque = deque(maxlen=window)
+        self._nu2 = np.zeros((window, 3))
+        self._hph = np.zeros((window, 3))
+        self._n = 0
 
     def sigma(self, claimed: np.ndarray) -> np.ndarray:
         """(3,) the 1-sigma to use for the next fix: the claim, or, on an axis whose innovations'
         mean square exceeds the predicted ``H P H' + R`` beyond chance (the chi-square's
         ``SIGNIFICANCE`` quantile over the window: a noisy window must not widen a true claim),
         the matched one."""
-        n = len(self._nu2)
+        n = self._n
         if n < MIN_FIXES:
             return claimed
-        ms, hph = np.mean(self._nu2, axis=0), np.mean(self._hph, axis=0)
+        ms, hph = self._nu2[:n].mean(axis=0), self._hph[:n].mean(axis=0)
         bound = (hph + claimed ** 2) * chi2_ppf(SIGNIFICANCE, n) / n
         return np.where(ms > bound, np.sqrt(np.maximum(claimed ** 2, ms - hph)), claimed)
 
     def push(self, nu: np.ndarray, hph: np.ndarray) -> None:
-        """One accepted fix: its velocity innovation (3,) and prior velocity variance (3,)."""
-        self._nu2.append(np.asarray(nu, float) ** 2)
-        self._hph.append(np.asarray(hph, float))
+        """One accepted fix: its velocity innovation (3,) and prior velocity variance (3,); the
+        oldest drops out of a full window."""
+        if self._n == self._nu2.shape[0]:
+            self._nu2[:-1], self._hph[:-1] = self._nu2[1:].copy(), self._hph[1:].copy()
+            self._n -= 1
+        self._nu2[self._n] = np.asarray(nu, float) ** 2
+        self._hph[self._n] = np.asarray(hph, float)
+        self._n += 1

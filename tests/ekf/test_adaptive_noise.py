@@ -1,9 +1,12 @@
 """Covariance matching of the GNSS velocity noise: the sigma the innovations show, never below
 the claimed one; and on the real walk, where RTKLIB's velocity claims 5 cm/s, what it buys."""
 
+from collections import deque
+
 import numpy as np
 import pytest
 
+from slamnav.chi2 import chi2_ppf
 from slamnav.ekf.adaptive_noise import MIN_FIXES, WINDOW, InnovationNoise
 
 
@@ -56,3 +59,22 @@ def test_on_the_walk_the_forward_filter_comes_within_1_5_of_the_smoother():
     batch, _ = rmse("batch", cfg)
     assert counters["gnss_vel_sigma_widened"] > 0.5 * counters["gnss_velocity_used"]
     assert ekf <= 1.5 * batch < ekf_off
+
+
+def test_the_window_is_the_last_fixes_in_order_to_the_bit():
+    """The array window against the definition: the mean square of the last WINDOW innovations
+    (a deque of the rows, np.mean), bit for bit, also after the window has slid many times."""
+    rng = np.random.default_rng(3)
+    m = InnovationNoise()
+    nu2, hph_q = deque(maxlen=WINDOW), deque(maxlen=WINDOW)
+    claimed = np.full(3, 0.05)
+    for i in range(3 * WINDOW + 7):
+        nu, hph = rng.normal(0.0, 0.2, 3), rng.uniform(1e-4, 4e-3, 3)
+        m.push(nu, hph)
+        nu2.append(nu ** 2)
+        hph_q.append(hph)
+        if len(nu2) >= MIN_FIXES:
+            ms, h = np.mean(nu2, axis=0), np.mean(hph_q, axis=0)
+            bound = (h + claimed ** 2) * chi2_ppf(0.99, len(nu2)) / len(nu2)
+            want = np.where(ms > bound, np.sqrt(np.maximum(claimed ** 2, ms - h)), claimed)
+            np.testing.assert_array_equal(m.sigma(claimed), want)
