@@ -370,7 +370,12 @@ def main() -> None:
     have finished, the atexit handlers have run and stdio is flushed: the interpreter's own
     teardown after a numba/LLVM run costs 1-3 s per process (measured in docs/performance.md) and
     does nothing for the outputs, which are written atomically and closed by then."""
+    import os
     import signal
+    # pyarrow (the CSV reader and writer) allocates from the C library's malloc, not from its
+    # mimalloc pool, which keeps freed segments mapped: -10 MB of peak RSS in an ekf run
+    # (docs/performance.md). Read when pyarrow is imported, i.e. later, inside the command.
+    os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
     signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         app()

@@ -27,6 +27,8 @@ NOT_ON_THE_BATCH_PATH = ("numba", "rerun", "open3d", "matplotlib", "pandas", "da
 #: the ``slamnav`` entry point, with sys.modules written to argv[1] at exit
 _RUN = ("import atexit, json, runpy, sys; out = sys.argv.pop(1); "
         "atexit.register(lambda: open(out, 'w').write(json.dumps(sorted(sys.modules)))); "
+        "atexit.register(lambda: open(out + '.pool', 'w').write("
+        "sys.modules['pyarrow'].default_memory_pool().backend_name)); "
         "runpy.run_module('slamnav', run_name='__main__', alter_sys=True)")
 
 
@@ -38,6 +40,8 @@ def _run_imports(tmp, estimator: str) -> set[str]:
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp / "out" / "run.json").is_file()
+    # the CLI's allocator choice for pyarrow (slamnav/cli.py main; pyarrow's default: mimalloc)
+    assert (tmp / "modules.json.pool").read_text() == "system"
     return set(json.loads(modules.read_text()))
 
 
