@@ -181,12 +181,21 @@ def initial_state(t, gyro, accel, gnss, meta, cfg: EkfConfig,
                             standstills=standstills)
 
 
+#: epochs per slice of :func:`_euler_sigma_diag`: its (N, 3, 3) temporaries, ~10 of them, held
+#: for a slice at a time (an IMU-rate run of 51 000 epochs: 30 MB of peak RSS otherwise)
+_EULER_SLICE = 8192
+
+
 def _euler_sigma_diag(q_nb, att_var_n):
     """(roll, pitch, yaw) 1-sigma (rad) from the per-axis variances of dtheta_n (the filter's
-    correlations between the attitude axes are neglected here)."""
-    cov = np.zeros(att_var_n.shape + (3,))
-    cov[..., [0, 1, 2], [0, 1, 2]] = att_var_n
-    return euler_sigma(quat_to_euler(q_nb), cov)
+    correlations between the attitude axes are neglected here); row by row, in slices."""
+    out = np.empty(np.shape(att_var_n))
+    for i in range(0, out.shape[0], _EULER_SLICE):
+        sl = slice(i, i + _EULER_SLICE)
+        cov = np.zeros(att_var_n[sl].shape + (3,))
+        cov[..., [0, 1, 2], [0, 1, 2]] = att_var_n[sl]
+        out[sl] = euler_sigma(quat_to_euler(q_nb[sl]), cov)
+    return out
 
 
 def _bias_arrays(par_rows, sig_rows, fwd: ForwardResult, layout: StateLayout):
