@@ -56,7 +56,7 @@ def write_log(folder: Path, kfgins: bool) -> Path:
             "write_car_size_case; print(write_car_size_case(Path(sys.argv[1]), "
             "kfgins=sys.argv[2] == '1'))")
     out = subprocess.run([sys.executable, "-c", code, str(folder), str(int(kfgins))], check=True,
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
     return Path(out.stdout.strip().splitlines()[-1])
 
 
@@ -205,7 +205,7 @@ FLOOR_STEPS = (
     ("+ numpy", "import numpy"),
     ("+ numba, one cached kernel with a BLAS product called",
      "import numpy as np, floor_kernel; floor_kernel.product(np.eye(31), np.eye(31))"),
-    ("typer + pydantic (the CLI framework)", "import typer, pydantic"),
+    ("click (the CLI framework)", "import click"),
     ("pyarrow + its CSV module", "import pyarrow, pyarrow.csv"),
     ("gtsam", "import gtsam"),
 )
@@ -245,7 +245,7 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout to time too")
     ap.add_argument("--cold", action="store_true", help="also time a first run, empty numba cache")
     ap.add_argument("--floor", action="store_true",
-                    help="also time the fixed start-up costs (numpy, numba, typer, pyarrow, gtsam)")
+                    help="also time the fixed start-up costs (numpy, numba, click, pyarrow, gtsam)")
     ap.add_argument("--no-bytecode", action="store_true",
                     help="keep the caller's PYTHONDONTWRITEBYTECODE (sources compiled every run)")
     ap.add_argument("--kfgins", type=Path, default=None, metavar="BIN",
@@ -265,14 +265,17 @@ def main(argv=None) -> int:
         trees = [Tree(label, code, work, not args.no_bytecode) for label, code in trees]
         for t in trees if args.cold else ():
             cold_first_run(t, manifest, work)
+        timed = []
         for est in estimators:
             contenders = [SlamnavRun(t, manifest, est, work) for t in trees]
             if est == "ekf" and args.kfgins is not None:
                 contenders.append(KfGinsRun(args.kfgins, manifest.parent / "kfgins"))
-            ratios(report(contenders, bench(contenders, args.repeat), manifest.parent / "truth.npz"))
-        if args.floor:
+            timed.append((contenders, bench(contenders, args.repeat)))
+        if args.floor:  # before the table: its accuracy check imports numpy into this process
             floor(trees[0], work, args.repeat)
-        print(f"load average at the end {os.getloadavg()[0]:.1f}")
+        print(f"\n{args.repeat} runs each, interleaved; load average now {os.getloadavg()[0]:.1f}")
+        for contenders, rows in timed:
+            ratios(report(contenders, rows, manifest.parent / "truth.npz"))
     return 0
 
 
