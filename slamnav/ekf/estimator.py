@@ -182,7 +182,8 @@ def initial_state(t, gyro, accel, gnss, meta, cfg: EkfConfig,
 
 
 #: epochs per slice of :func:`_euler_sigma_diag`: its (N, 3, 3) temporaries, ~10 of them, held
-#: for a slice at a time (an IMU-rate run of 51 000 epochs: 30 MB of peak RSS otherwise)
+#: for a slice at a time (an IMU-rate run of 51 000 epochs: ~30 MB of them at once otherwise;
+#: measured on the 510 s benchmark log: -5 MB of the whole run's peak RSS)
 _EULER_SLICE = 8192
 
 

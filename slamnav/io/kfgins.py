@@ -29,7 +29,7 @@ from ..errors import SlamnavError
 from ..frames import quat_to_euler
 from ..types import FlightLog, ImuNoiseSpec
 from ..units import RAD_TO_DEG, RPS_TO_DPH
-from .atomic import write_text_atomic
+from .atomic import atomic_path, write_text_atomic
 
 WEEK_S = 604_800
 #: m/s^2 per mGal
@@ -51,20 +51,23 @@ def _sow(t: np.ndarray, gps_start_s: int) -> np.ndarray:
     return (gps_start_s % WEEK_S) + np.asarray(t, float)
 
 
+def _write_rows(path: Path, rows: np.ndarray) -> Path:
+    """Whitespace-separated rows, 17 significant digits (exact float64), written atomically."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savetxt(fh, rows, fmt="%.17g")
+    return path
+
+
 def write_imu_increments(log: FlightLog, path: Path, gps_start_s: int) -> Path:
     imu = log.imu
     dt = np.diff(imu.t, prepend=imu.t[0] - 1.0 / imu.rate_hz)[:, None]
-    rows = np.column_stack([_sow(imu.t, gps_start_s), imu.gyro * dt, imu.accel * dt])
-    np.savetxt(path, rows, fmt="%.17g")
-    return path
+    return _write_rows(path, np.column_stack([_sow(imu.t, gps_start_s), imu.gyro * dt, imu.accel * dt]))
 
 
 def write_gnss_positions(log: FlightLog, path: Path, gps_start_s: int) -> Path:
     g = log.gnss
-    rows = np.column_stack([_sow(g.t, gps_start_s), np.degrees(g.lla[:, :2]), g.lla[:, 2],
-                            g.pos_sigma_n])
-    np.savetxt(path, rows, fmt="%.17g")
-    return path
+    return _write_rows(path, np.column_stack([_sow(g.t, gps_start_s), np.degrees(g.lla[:, :2]),
+                                              g.lla[:, 2], g.pos_sigma_n]))
 
 
 def imu_noise_section(spec: ImuNoiseSpec) -> dict:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..imu_presets import preset
+from ..io.atomic import atomic_path
 from ..io.kfgins import write_kfgins_inputs
 from ..io.text_log import write_text_log
 from .scenario import LandmarksSpec, Scenario
@@ -47,7 +48,8 @@ def write_car_size_case(out_dir, *, kfgins: bool = False, seed: int = 0,
     log = simulate(car_size_scenario(), seed=seed, duration_s=duration_s)
     out = Path(out_dir)
     manifest = write_text_log(log, out, gps_start_s=GPS_START_S, noise_preset=IMU_GRADE)
-    np.savez(out / "truth.npz", t=log.truth.t + GPS_START_S, lla=log.truth.lla)
+    with atomic_path(out / "truth.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, t=log.truth.t + GPS_START_S, lla=log.truth.lla)
     if kfgins:
         write_kfgins_inputs(log, out / "kfgins", gps_start_s=GPS_START_S, noise=preset(IMU_GRADE))
     return manifest
