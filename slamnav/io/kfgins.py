@@ -12,8 +12,11 @@ Written from the formats its README documents (no code of it is used):
   (deg/sqrt(h), m/s/sqrt(h), deg/h, mGal, ppm, correlation time in hours) and the antenna lever
   arm (m, forward-right-down).
 
-The increments are the rates times the sample interval (the rate held over the interval that
-ends at the sample; the first sample's interval is the nominal one).
+slamnav's IMU samples are instantaneous values; the increment over the interval that ends at a
+sample is the trapezoid of the two samples that bound it, ``(x[k-1] + x[k]) / 2 * dt`` (its
+average rate is the second-order-accurate value at the interval's midpoint, where slamnav's
+KF-GINS reader, ``slamnav.io.readers.kfgins``, stamps it back). The first row only opens the
+first interval (its increment: the first sample over the nominal interval).
 """
 
 from __future__ import annotations
@@ -61,7 +64,13 @@ def _write_rows(path: Path, rows: np.ndarray) -> Path:
 def write_imu_increments(log: FlightLog, path: Path, gps_start_s: int) -> Path:
     imu = log.imu
     dt = np.diff(imu.t, prepend=imu.t[0] - 1.0 / imu.rate_hz)[:, None]
-    return _write_rows(path, np.column_stack([_sow(imu.t, gps_start_s), imu.gyro * dt, imu.accel * dt]))
+
+    def increments(x: np.ndarray) -> np.ndarray:
+        mean = np.vstack([x[:1], 0.5 * (x[:-1] + x[1:])])
+        return mean * dt
+
+    return _write_rows(path, np.column_stack([_sow(imu.t, gps_start_s), increments(imu.gyro),
+                                              increments(imu.accel)]))
 
 
 def write_gnss_positions(log: FlightLog, path: Path, gps_start_s: int) -> Path:

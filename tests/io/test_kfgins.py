@@ -28,14 +28,34 @@ def written(sim_log, tmp_path_factory):
     return write_kfgins_inputs(sim_log, out, gps_start_s=GPS_START_S, noise=preset(IMU_GRADE))
 
 
-def test_imu_file_holds_the_increments_of_the_rates(sim_log, written):
+def test_imu_file_holds_the_trapezoid_increments(sim_log, written):
     rows = np.loadtxt(written.config.parent / "imu.txt")
     imu = sim_log.imu
     assert rows.shape == (len(imu), 7)
     np.testing.assert_allclose(rows[:, 0], GPS_START_S % WEEK_S + imu.t, rtol=0, atol=1e-9)
     dt = 1.0 / imu.rate_hz  # 100 Hz, no gaps: every interval is the nominal one
-    np.testing.assert_allclose(rows[:, 1:4], imu.gyro * dt, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(rows[:, 4:7], imu.accel * dt, rtol=1e-9, atol=1e-15)
+    for cols, x in ((slice(1, 4), imu.gyro), (slice(4, 7), imu.accel)):
+        np.testing.assert_allclose(rows[1:, cols], 0.5 * (x[:-1] + x[1:]) * dt, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(rows[0, cols], x[0] * dt, rtol=1e-9, atol=1e-15)
+
+
+def test_slamnavs_kfgins_reader_reads_the_files_back(sim_log, written):
+    """The repository's own reader of the format (slamnav/io/readers/kfgins.py, written for
+    i2Nav's data sets): midpoint-stamped average rates and the fixes, in seconds of week."""
+    from slamnav.io.readers.kfgins import read_kfgins_gnss, read_kfgins_imu
+    folder, imu, g = written.config.parent, sim_log.imu, sim_log.gnss
+    back = read_kfgins_imu(folder / "imu.txt")
+    sow0 = GPS_START_S % WEEK_S
+    np.testing.assert_allclose(back.t0_s + back.t, sow0 + 0.5 * (imu.t[:-1] + imu.t[1:]),
+                               rtol=0, atol=1e-9)
+    # the reader divides by differences of ~2.6e5 s stamps (1e-11 s of rounding in 0.01 s)
+    np.testing.assert_allclose(back.gyro, 0.5 * (imu.gyro[:-1] + imu.gyro[1:]), rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(back.accel, 0.5 * (imu.accel[:-1] + imu.accel[1:]), rtol=1e-8,
+                               atol=1e-12)
+    fixes = read_kfgins_gnss(folder / "gnss.txt")
+    np.testing.assert_allclose(fixes.t0_s + fixes.t, sow0 + g.t, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fixes.lla, g.lla, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fixes.pos_sigma_n, g.pos_sigma_n)
 
 
 def test_gnss_file_holds_the_fixes_in_degrees(sim_log, written):
