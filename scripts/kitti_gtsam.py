@@ -3,11 +3,13 @@ against gtsam's own ``IMUKittiExampleGPS`` (the copy shipped in the wheel, run w
 
 The files are read through ``slamnav/io/readers/kitti.py`` and the example's protocol (which fixes
 are given, which are held out, the IMU noise) is ``slamnav/eval/kitti_example.py``; see its
-docstring for ``--selection``. Score: 3D RMS of the estimate against the held-out fixes (batch
-0.766 m, the example 0.809 m: docs/graph.md).
+docstring for ``--selection``. Score: 3D RMS of the estimate against the held-out fixes, for
+the car's configuration (``CAR_GRAPH``: the non-holonomic constraint) and, in the same run, the
+plain one (``--plain``: without it) and gtsam's example (batch 0.658 m car, 0.766 m plain, the
+example 0.809 m: docs/graph.md).
 
     .venv/bin/python scripts/kitti_gtsam.py [--estimator batch|isam2|fixed-lag] [--skip 10]
-        [--selection example|offset1] [--no-reference] [--graph KEY=VALUE ...]
+        [--selection example|offset1] [--no-reference] [--no-plain] [--graph KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -27,27 +29,36 @@ def load(skip: int = 10, selection: str = "example") -> KittiCase:
     return load_case(*example_data_files(), skip, selection)
 
 
+def score(case: KittiCase, estimator: str, cfg, name: str) -> None:
+    """Run ``estimator`` on the case and print its held-out 3D RMS (every trajectory it gives)."""
+    t0 = time.perf_counter()
+    r = make_estimator(estimator).run(case.log, cfg, Progress())
+    wall = time.perf_counter() - t0
+    for label, tr in [("main", r.trajectory)] + list(r.extra_trajectories.items()):
+        rms, n = held_out_rms(tr.t, tr.lla, case.t_held, case.lla_held)
+        print(f"{name} {estimator}[{label}]: 3D RMS vs {n} held-out fixes = {rms:.3f} m")
+    d = r.diagnostics
+    print(f"  wall {wall:.2f} s; factorization {d.values.get('factorization')}; fallbacks "
+          f"{d.counters.get('solver_fallbacks')}; unobservable '{d.values.get('unobservable')}'; "
+          f"keyframes {d.counters.get('keyframes')}, GNSS factors {d.counters.get('gnss_factors')}, "
+          f"NHC factors {d.counters.get('nhc_factors', 0)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--estimator", default="batch")
     ap.add_argument("--skip", type=int, default=10)
     ap.add_argument("--selection", default="example", choices=SELECTIONS)
     ap.add_argument("--no-reference", action="store_true", help="do not run gtsam's example")
+    ap.add_argument("--no-plain", action="store_true",
+                    help="do not run the plain configuration (without the car's constraint)")
     ap.add_argument("--graph", nargs="*", default=[], metavar="KEY=VALUE",
                     help="override [graph] config fields (values parsed as TOML)")
     a = ap.parse_args()
     case = load(a.skip, a.selection)
-    cfg = example_config(overrides=tomllib.loads("\n".join(a.graph)) if a.graph else None)
-    t0 = time.perf_counter()
-    r = make_estimator(a.estimator).run(case.log, cfg, Progress())
-    wall = time.perf_counter() - t0
-    for label, tr in [("main", r.trajectory)] + list(r.extra_trajectories.items()):
-        rms, n = held_out_rms(tr.t, tr.lla, case.t_held, case.lla_held)
-        print(f"{a.estimator}[{label}]: 3D RMS vs {n} held-out fixes = {rms:.3f} m")
-    d = r.diagnostics
-    print(f"wall {wall:.2f} s; factorization {d.values.get('factorization')}; fallbacks "
-          f"{d.counters.get('solver_fallbacks')}; unobservable '{d.values.get('unobservable')}'; "
-          f"keyframes {d.counters.get('keyframes')}, GNSS factors {d.counters.get('gnss_factors')}")
+    overrides = tomllib.loads("\n".join(a.graph)) if a.graph else None
+    for car in (True,) if a.no_plain else (True, False):
+        score(case, a.estimator, example_config(overrides=overrides, car=car), "car" if car else "plain")
     if a.selection == "example" and not a.no_reference:
         ref, ref_wall = run_reference(a.skip, case.rows_held)
         print(f"gtsam IMUKittiExampleGPS (QR): 3D RMS vs {case.rows_held.size} held-out fixes = "

@@ -23,12 +23,18 @@ from .. import geo
 from ..config import SlamnavConfig
 from ..frames import R_body_from_axes
 from ..io.readers.kitti import read_kitti_gnss, read_kitti_imu
-from ..types import FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples
+from ..types import FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples, VehicleSpec
 
 START_SIGMA_M = 1.0  #: the example's start-up position prior at fix 1 (precision 1)
 SELECTIONS = ("example", "offset1")
 #: the example's start-up bias prior (sigma_init_b), separate from the metadata's random walk
 EXAMPLE_PRIOR_BIAS_SIGMA = {"prior_accel_bias_sigma": 0.1, "prior_gyro_bias_sigma": 5.0e-5}
+#: the car's configuration (docs/graph.md, "The car's non-holonomic constraint"): the constraint
+#: with a 1-sigma that covers what this log's IMU shows of it -- the unconstrained batch, at the
+#: given fixes only (within 1 s of one, where its velocity and attitude are best known), has
+#: 0.39 m/s RMS lateral and 0.14 m/s vertical velocity in the IMU's axes, so 0.1 m/s (a car
+#: with its IMU on the rear axle) contradicts the data and 0.5 m/s does not
+CAR_GRAPH = {"nhc": True, "nhc_sigma_mps": 0.5}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,7 +80,10 @@ EXAMPLE_IMU_PERIOD_S = 0.0100395199348279
 def load_case(imu_path: str | Path, gps_path: str | Path, skip: int = 10,
               selection: str = "example") -> KittiCase:
     """The example's case: the log starts at GPS row 1 (row 0 is garbage), with the IMU samples
-    from the one stamped there (the reader's stamps); the used fixes as :func:`used_rows`."""
+    from the one stamped there (the reader's stamps); the used fixes as :func:`used_rows`. The
+    log is a car's (``[vehicle] kind = "car"``, the OXTS unit in the car's axes, as the KITTI
+    manifest of :mod:`slamnav.eval.real_data` says): the graph adds the non-holonomic
+    constraint only when its configuration asks for it (:data:`CAR_GRAPH`)."""
     imu, gps = read_kitti_imu(imu_path), read_kitti_gnss(gps_path)
     t_imu_file = imu.t0_s + imu.t
     t_gps_file = gps.t0_s + gps.t
@@ -90,7 +99,7 @@ def load_case(imu_path: str | Path, gps_path: str | Path, skip: int = 10,
     sig = np.where(rows == 1, START_SIGMA_M, gps.pos_sigma_n[used, 0])
     fixes = GnssFixes(t=t_gps[used], lla=gps.lla[used], pos_sigma_n=np.repeat(sig[:, None], 3, 1))
     meta = FlightMeta(name="kitti-gtsam", imu_noise=imu_noise(len(gps) - 1, EXAMPLE_IMU_PERIOD_S),
-                      R_body_imu=R, time_system="sim")
+                      R_body_imu=R, time_system="sim", extra=VehicleSpec("car").to_extra())
     return KittiCase(FlightLog(meta=meta, imu=samples, gnss=fixes), t_gps[held], gps.lla[held],
                      np.flatnonzero(held), t_ref)
 
@@ -103,9 +112,11 @@ def held_out_rms(t, lla, t_held, lla_held) -> tuple[float, int]:
     return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))), int(m.sum())
 
 
-def example_config(base: SlamnavConfig | None = None, overrides: dict | None = None) -> SlamnavConfig:
+def example_config(base: SlamnavConfig | None = None, overrides: dict | None = None,
+                   car: bool = True) -> SlamnavConfig:
     """``base`` (the defaults) with the example's start-up bias prior (sigma_init_b: accel
-    0.1 m/s^2, gyro 5e-5 rad/s) and the ``[graph]`` ``overrides``."""
+    0.1 m/s^2, gyro 5e-5 rad/s), the car's configuration :data:`CAR_GRAPH` when ``car`` and the
+    ``[graph]`` ``overrides``."""
     cfg = base or SlamnavConfig()
-    g = {**EXAMPLE_PRIOR_BIAS_SIGMA, **(overrides or {})}
+    g = {**EXAMPLE_PRIOR_BIAS_SIGMA, **(CAR_GRAPH if car else {}), **(overrides or {})}
     return dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, **g))

@@ -60,14 +60,19 @@ def test_imu_axes_match_the_gps_track(case):
     assert frames.flu_to_frd(np.array([[1.0, 2.0, 3.0]]))[0] == pytest.approx([1.0, -2.0, -3.0])
 
 
+def _rms(r, case, label=None):
+    tr = r.trajectory if label is None else r.extra_trajectories[label]
+    rms, n = kg.held_out_rms(tr.t, tr.lla, case.t_held, case.lla_held)
+    assert n == case.rows_held.size
+    return rms
+
+
 def test_batch_and_isam2_beat_gtsams_example(case, reference_rms):
-    cfg = kg.example_config()
+    """The plain configuration (no car constraint): at least as good as the example."""
+    cfg = kg.example_config(car=False)
     rb = make_estimator("batch").run(case.log, cfg, Progress())
     ri = make_estimator("isam2").run(case.log, cfg, Progress())
-    rms_b, n = kg.held_out_rms(rb.trajectory.t, rb.trajectory.lla, case.t_held, case.lla_held)
-    s = ri.extra_trajectories["smoothed"]
-    rms_i, _ = kg.held_out_rms(s.t, s.lla, case.t_held, case.lla_held)
-    assert n == case.rows_held.size
+    rms_b, rms_i = _rms(rb, case), _rms(ri, case, "smoothed")
     # measured 2026-12-17 through the reader: example 0.809 m, batch 0.766 m, isam2 smoothed
     # 0.766 m (0.763 m when the script stamped each row at its interval's start)
     assert 0.6 < reference_rms < 1.0
@@ -76,3 +81,18 @@ def test_batch_and_isam2_beat_gtsams_example(case, reference_rms):
     assert abs(rms_i - rms_b) < 0.05 * rms_b
     assert rb.diagnostics.counters["solver_fallbacks"] == 0
     assert ri.diagnostics.counters["solver_fallbacks"] == 0
+    assert "nhc_factors" not in rb.diagnostics.counters
+
+
+def test_car_configuration_beats_the_example_by_a_tenth(case, reference_rms):
+    """The car's configuration (the non-holonomic constraint, kg.CAR_GRAPH): batch and isam2
+    smoothed <= 0.70 m and at least 10 % below the example's score in the same run (measured
+    2026-12-17: batch 0.658 m, the example 0.809 m)."""
+    cfg = kg.example_config()
+    rb = make_estimator("batch").run(case.log, cfg, Progress())
+    ri = make_estimator("isam2").run(case.log, cfg, Progress())
+    rms_b, rms_i = _rms(rb, case), _rms(ri, case, "smoothed")
+    assert rb.diagnostics.counters["nhc_factors"] > 400  # one per second of the 471 s drive
+    assert rms_b <= min(0.70, 0.9 * reference_rms)
+    assert rms_i <= min(0.70, 0.9 * reference_rms)
+    assert rb.diagnostics.counters["solver_fallbacks"] == 0
