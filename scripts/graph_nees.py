@@ -6,6 +6,10 @@ over several seeds, for the graph's models of the IMU scale factors / misalignme
 
     .venv/bin/python scripts/graph_nees.py [--scenario paper_uav] [--seeds 0 1 2 3 4]
         [--est batch isam2] [--models off widen estimate] [--zero-errors KEY ...]
+        [--duration S]
+
+``--duration`` shortens the flight (s; keep the scenario's outages in: ``gnss_outages`` has
+its 60 s outages at 180-240 s and every 180 s after).
 
 ``--zero-errors`` sets simulator error magnitudes to 0 (keys of ``ImuErrorsSpec``, e.g.
 ``gyro_scale_ppm gyro_misalignment_mrad``) to attribute an over-confidence to an error term.
@@ -59,6 +63,7 @@ def main() -> None:
     ap.add_argument("--est", nargs="+", default=["batch", "isam2"])
     ap.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
     ap.add_argument("--zero-errors", nargs="*", default=[])
+    ap.add_argument("--duration", type=float, default=None, help="flight length, s (default: the scenario's)")
     a = ap.parse_args()
     sc = load_scenario(scenario_path(a.scenario))
     if a.zero_errors:
@@ -67,7 +72,7 @@ def main() -> None:
     rows: dict[tuple[str, str], list[dict]] = {}
     walls: dict[tuple[str, str], list[float]] = {}
     for seed in a.seeds:
-        log = simulate(sc, seed=seed)
+        log = simulate(sc, seed=seed, duration_s=a.duration)
         for flag in a.models:
             c = default_config()
             cfg = dataclasses.replace(c, graph=dataclasses.replace(c.graph, **MODELS[flag]))
@@ -78,7 +83,8 @@ def main() -> None:
                 for label, tr in [(name, r.trajectory)] + list(r.extra_trajectories.items()):
                     if tr.cov_t is not None:
                         rows.setdefault((f"{name}[{label}]", flag), []).append(block_nees(tr, log.truth))
-    print(f"{a.scenario}, seeds {a.seeds}, zeroed {a.zero_errors or 'none'}: mean over seeds")
+    print(f"{a.scenario} ({a.duration or 'full'} s), seeds {a.seeds}, zeroed {a.zero_errors or 'none'}: "
+          "mean over seeds")
     for (label, flag), vals in rows.items():
         keys = vals[0].keys()
         wall = np.mean(walls[(label.split("[")[0], flag)])
