@@ -7,11 +7,16 @@ effective bias ``B(k) = C(k) + K u_k`` with ``u_k`` the interval's mean input (r
 force), ``C(k)`` the slowly varying bias (the spec's random walk) and ``K`` one constant matrix
 pair ``(K_g, K_a) = (S_g + M_g, S_a + M_a)``, stacked row-major into the 18-vector
 ``kappa = [K_g (9), K_a (9)]``. ``B(k)`` is the bias key of an ``ImuFactor`` (the bias is constant
-over the interval); the relation is linear in ``(B, C, kappa)`` (ConstantBias is a vector space),
-so a ``LinearContainerFactor`` around zero carries it exactly; its sigma (the random walk's step
-over the interval) absorbs what the interval mean misses (``K (u(t) - u_k)``). ``C`` has
-``BetweenFactorConstantBias`` steps with the spec's random walk, ``kappa`` a zero-mean prior with
-the spec's scale sigmas on the diagonal entries and the misalignment sigma off it.
+over the interval). The slow bias is not a variable of its own: it is eliminated by
+differencing, ``B(k) - B(k-1) - (U_k kappa - U_{k-1} kappa) = C(k) - C(k-1)``, the random walk's
+step between the two intervals' midpoints (where their mean inputs belong; the steps add up to
+the whole run's random walk), and ``B(0) - U_0 kappa = C(0)`` carries the start-up bias prior.
+Both relations are linear in ``(B, kappa)`` (ConstantBias is a vector space), so a
+``LinearContainerFactor`` around zero carries each exactly. ``kappa`` has a zero-mean prior with
+the spec's scale sigmas on the diagonal entries and the misalignment sigma off it. Per keyframe
+that is the default model's 15 variables (an ``ImuFactor`` and one linear factor in place of the
+``CombinedImuFactor``), not 21 with a separate slow bias ``C(k)`` and its two factors (the
+former form, docs/graph.md).
 
 ``kappa`` is one variable per :data:`SEGMENT_S` of flight, ``kappa_j`` chained by
 ``BetweenFactorVector`` steps of a random walk that reaches the prior sigma only after
@@ -31,8 +36,6 @@ import numpy as np
 from ..imu_belief import ImuBelief
 from .keys import B
 
-#: slow bias C(k) (gtsam order accel, gyro) and the scale/misalignment vector
-C = gtsam.symbol_shorthand.C
 KAPPA_DIM = 18
 SEGMENT_S = 10.0  #: s of flight per scale/misalignment variable
 DRIFT_TIME_S = 360000.0  #: the chain's random walk reaches the prior 1-sigma after this
@@ -66,24 +69,34 @@ def bias_step_sigmas(noise: ImuBelief, dt: float) -> np.ndarray:
                  np.full(3, max(noise.gyro_bias_rw, 1e-12) * math.sqrt(dt))]
 
 
-def effective_bias_factor(k: int, accel_mean: np.ndarray, gyro_mean: np.ndarray,
-                          sigmas: np.ndarray, j: int = 0) -> gtsam.LinearContainerFactor:
-    """``B(k) - C(k) - U_k kappa_j = 0`` with 1-sigmas ``sigmas`` (6, accel then gyro)."""
-    U = input_matrix(accel_mean, gyro_mean)
-    jf = gtsam.JacobianFactor(B(k), np.eye(6), C(k), -np.eye(6), KAPPA(j), -U, np.zeros(6),
+def _linear_factor(blocks: list, sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
+    """``sum_i A_i x_i = 0`` (1-sigmas ``sigmas``) around zero; ``blocks``: ``(key, A_i)`` of
+    bias (6 columns) and kappa (18) keys."""
+    terms: list = []
+    for key, A in blocks:
+        terms += [key, np.asarray(A, float)]
+    jf = gtsam.JacobianFactor(*terms, np.zeros(len(sigmas)),
                               gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
-    zero = gtsam.imuBias.ConstantBias()
     lin = gtsam.Values()
-    lin.insert(B(k), zero)
-    lin.insert(C(k), zero)
-    lin.insert(KAPPA(j), np.zeros(KAPPA_DIM))
+    for key, A in blocks:
+        lin.insert(key, gtsam.imuBias.ConstantBias() if A.shape[1] == 6 else np.zeros(KAPPA_DIM))
     return gtsam.LinearContainerFactor(jf, lin)
 
 
-def slow_bias_between(k: int, sigmas: np.ndarray) -> gtsam.BetweenFactorConstantBias:
-    """Random-walk step ``C(k-1) -> C(k)``."""
-    return gtsam.BetweenFactorConstantBias(C(k - 1), C(k), gtsam.imuBias.ConstantBias(),
-                                           gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
+def start_bias_prior(U0: np.ndarray, sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
+    """``B(0) - U_0 kappa_0 = C(0)`` with the start-up bias 1-sigmas ``sigmas`` (accel, gyro)."""
+    return _linear_factor([(B(0), np.eye(6)), (KAPPA(0), -np.asarray(U0, float))], sigmas)
+
+
+def bias_step_factor(k: int, U_prev: np.ndarray, U_k: np.ndarray, j: int,
+                     sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
+    """``B(k) - B(k-1) - (U_k - U_{k-1}) kappa_j = C(k) - C(k-1)``, the slow bias's random-walk
+    step with 1-sigmas ``sigmas`` (6, accel then gyro). ``j``: the segment of keyframe k-1 (at a
+    segment boundary both intervals use the earlier vector: gtsam's Python ``JacobianFactor``
+    takes at most three keys; the chain's step over a segment, 0.5 % of the prior sigma, then
+    enters the effective bias once per boundary, as the chain lets the vector drift anyway)."""
+    return _linear_factor([(B(k - 1), -np.eye(6)), (B(k), np.eye(6)),
+                           (KAPPA(j), np.asarray(U_prev, float) - np.asarray(U_k, float))], sigmas)
 
 
 def kappa_prior(sigmas: np.ndarray) -> gtsam.PriorFactorVector:

@@ -215,32 +215,29 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, belief: ImuBelie
 def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, belief: ImuBelief,
                          facs: list) -> list:
     """Factors of the estimated scale factors / misalignments (:mod:`.imu_calibration`) appended to
-    ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
-    start-up bias prior goes on the slow bias ``c(0)``."""
+    ``facs`` per keyframe (the start-up bias prior among them); returns the per-keyframe initial
+    values of the ``k`` chain."""
     T, w_mean, f_mean = interval_means(log, seg)
     # the last keyframe has no interval of its own: it keeps the last interval's input
     w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
+    U = [ic.input_matrix(f, w) for f, w in zip(f_mean, w_mean)]
     sig_k = ic.kappa_sigmas(belief.gyro_scale_sigma, belief.gyro_misalign_sigma,
                             belief.accel_scale_sigma, belief.accel_misalign_sigma)
     sba, sbg = belief.accel_bias_prior_sigma, belief.gyro_bias_prior_sigma
-    zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
     facs[0].append(ic.kappa_prior(sig_k))
-    sig0 = np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]
-    facs[0].append(gtsam.PriorFactorConstantBias(ic.C(0), zero, gtsam.noiseModel.Diagonal.Sigmas(sig0)))
+    facs[0].append(ic.start_bias_prior(U[0], np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]))
     seg_j = np.floor((kf_t - kf_t[0]) / ic.SEGMENT_S + 1e-9).astype(int)
     values = []
     for k in range(len(facs)):
         j = int(seg_j[k])
         v = gtsam.Values()
-        v.insert(ic.C(k), zero)
         if k == 0 or j != seg_j[k - 1]:
             v.insert(ic.KAPPA(j), np.zeros(ic.KAPPA_DIM))
             if k > 0:
                 facs[k].append(ic.kappa_between(j, sig_k, ic.SEGMENT_S))
-        facs[k].append(ic.effective_bias_factor(k, f_mean[k], w_mean[k],
-                                                ic.bias_step_sigmas(belief, T[k]), j))
-        if k > 0:
-            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(belief, T[k - 1])))
+        if k > 0:  # the random walk between the two intervals' midpoints
+            facs[k].append(ic.bias_step_factor(k, U[k - 1], U[k], int(seg_j[k - 1]),
+                                               ic.bias_step_sigmas(belief, 0.5 * (T[k - 1] + T[k]))))
         values.append(v)
     return values
 

@@ -56,9 +56,11 @@ class Solver:
             lm = gtsam.LevenbergMarquardtParams()
             lm.setLinearSolverType("MULTIFRONTAL_QR" if factorization == "QR" else "MULTIFRONTAL_CHOLESKY")
             self.s = gtsam.BatchFixedLagSmoother(cfg.fixed_lag_s, lm)
+        self._window_marginals = None
 
     def update(self, graph, values, stamps, no_relin=None):
         """One update; ``no_relin`` (iSAM2: a KeyList) keys not to relinearise in it."""
+        self._window_marginals = None
         if self.kind == "isam2" and no_relin is not None:
             up = gtsam.ISAM2UpdateParams()
             up.noRelinKeys = no_relin
@@ -76,14 +78,27 @@ class Solver:
         return (s.calculateEstimatePose3(X(k)), s.calculateEstimateVector(V(k)),
                 s.calculateEstimateConstantBias(B(k)))
 
+    def _marginal_of(self, key: int) -> np.ndarray:
+        if not isinstance(self.s, gtsam.BatchFixedLagSmoother):
+            return self.s.marginalCovariance(key)
+        # gtsam's Python BatchFixedLagSmoother has no marginalCovariance: the marginals of its
+        # window (its factors, the marginalised past among them as linear factors, at its
+        # estimate), built once per update
+        if self._window_marginals is None:
+            g, live = self.s.getFactors(), gtsam.NonlinearFactorGraph()
+            for i in range(g.size()):
+                if g.exists(i):
+                    live.add(g.at(i))
+            self._window_marginals = gtsam.Marginals(live, self.s.calculateEstimate())
+        return self._window_marginals.marginalCovariance(key)
+
     def marginal(self, kind: str, k: int) -> np.ndarray:
-        return self.s.marginalCovariance(X(k) if kind == "x" else V(k))
+        return self._marginal_of(X(k) if kind == "x" else V(k))
 
     def cov(self, k: int):
-        s = self.s
-        cx = s.marginalCovariance(X(k))
-        cv = s.marginalCovariance(V(k))
-        cb = s.marginalCovariance(B(k))
+        cx = self._marginal_of(X(k))
+        cv = self._marginal_of(V(k))
+        cb = self._marginal_of(B(k))
         c = np.zeros((9, 9))
         c[:6, :6], c[6:, 6:] = cx, cv
         return c, cb

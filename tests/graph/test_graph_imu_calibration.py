@@ -37,35 +37,52 @@ def test_input_matrix_reproduces_the_matrix_products():
     assert s.reshape(2, 3, 3)[1] == pytest.approx(np.where(np.eye(3, dtype=bool), 3e-4, 4e-4))
 
 
-def test_effective_bias_factor_error_and_derivative():
-    """0.5 |(B - C - U kappa) / sigma|^2 at arbitrary values, and its gradient by central
-    differences against the linearised factor's."""
+def test_bias_step_factor_error_and_derivative():
+    """0.5 |(B(k) - B(k-1) - (U_k - U_{k-1}) kappa_j) / sigma|^2 at arbitrary values, and its
+    gradient by central differences against the linearised factor's."""
     rng = np.random.default_rng(1)
-    f_m, w_m = rng.normal(size=3) * 3, rng.normal(size=3) * 0.3
+    U_prev = ic.input_matrix(rng.normal(size=3) * 3, rng.normal(size=3) * 0.3)
+    U_k = ic.input_matrix(rng.normal(size=3) * 3, rng.normal(size=3) * 0.3)
     sig = rng.uniform(0.5, 2.0, 6) * 1e-3
-    fac = ic.effective_bias_factor(4, f_m, w_m, sig)
-    b, c, kap = rng.normal(size=6) * 1e-3, rng.normal(size=6) * 1e-3, rng.normal(size=18) * 1e-3
+    fac = ic.bias_step_factor(4, U_prev, U_k, 2, sig)
+    x = rng.normal(size=30) * 1e-3  # B(3), B(4), kappa_2
 
-    def values(b, c, kap):
+    def values(x):
         v = gtsam.Values()
-        v.insert(B(4), gtsam.imuBias.ConstantBias(b[:3], b[3:]))
-        v.insert(ic.C(4), gtsam.imuBias.ConstantBias(c[:3], c[3:]))
-        v.insert(ic.KAPPA(0), kap)
+        v.insert(B(3), gtsam.imuBias.ConstantBias(x[:3], x[3:6]))
+        v.insert(B(4), gtsam.imuBias.ConstantBias(x[6:9], x[9:12]))
+        v.insert(ic.KAPPA(2), x[12:30])
         return v
 
-    r = (b - c - ic.input_matrix(f_m, w_m) @ kap) / sig
-    assert fac.error(values(b, c, kap)) == pytest.approx(0.5 * r @ r, rel=1e-9)
-    x = np.r_[b, c, kap]
+    r = (x[6:12] - x[:6] - (U_k - U_prev) @ x[12:]) / sig
+    assert fac.error(values(x)) == pytest.approx(0.5 * r @ r, rel=1e-9)
 
     def err(x):
-        return fac.error(values(x[:6], x[6:12], x[12:]))
+        return fac.error(values(x))
 
     h = 1e-7
     num = np.array([(err(x + h * e) - err(x - h * e)) / (2 * h) for e in np.eye(x.size)])
-    jf = fac.linearize(values(b, c, kap))
-    A, rhs = jf.jacobian()
-    ana = A.T @ (A @ np.zeros(x.size) - rhs)  # gradient at the linearisation point
+    A, rhs = fac.linearize(values(x)).jacobian()
+    offs = {B(3): 0, B(4): 6, ic.KAPPA(2): 12}
+    dims = {B(3): 6, B(4): 6, ic.KAPPA(2): 18}
+    cols = np.concatenate([np.arange(offs[k], offs[k] + dims[k]) for k in fac.keys()])
+    ana = np.zeros(x.size)
+    ana[cols] = A.T @ (-rhs)  # gradient of 0.5 |A dx - rhs|^2 at dx = 0
     assert num == pytest.approx(ana, rel=1e-5, abs=1e-6 * np.max(np.abs(ana)))
+
+
+def test_start_bias_prior_error():
+    """0.5 |(B(0) - U_0 kappa_0) / sigma|^2: the start-up prior is on the slow bias C(0)."""
+    rng = np.random.default_rng(3)
+    U0 = ic.input_matrix(np.array([0.1, -0.2, -9.8]), np.array([1e-3, 0.0, 2e-3]))
+    sig = np.r_[np.full(3, 0.05), np.full(3, 1e-4)]
+    fac = ic.start_bias_prior(U0, sig)
+    b, kap = rng.normal(size=6) * 1e-3, rng.normal(size=18) * 1e-3
+    v = gtsam.Values()
+    v.insert(B(0), gtsam.imuBias.ConstantBias(b[:3], b[3:]))
+    v.insert(ic.KAPPA(0), kap)
+    r = (b - U0 @ kap) / sig
+    assert fac.error(v) == pytest.approx(0.5 * r @ r, rel=1e-9)
 
 
 _MIS_MRAD = {"unmodelled_gyro_misalign_mrad": 1.0, "unmodelled_accel_misalign_mrad": 0.5}
@@ -130,14 +147,19 @@ def test_fixed_lag_estimates_it_across_segments(calibrated_runs):
     """The default 5 s lag is shorter than one 10 s segment of the chained scale/misalignment
     vector: each segment's vector is kept while keyframes use it and marginalised after (a
     variable marginalised while still in use is a gtsam error). The lag-smoothed trajectory
-    keeps the batch solution's accuracy, with a lag longer than the flight too."""
+    keeps the batch solution's accuracy, with a lag longer than the flight too, and with
+    ``fixed_lag_kind = "batch"``."""
     log, cfg, rb = calibrated_runs
     rms_b = np.sqrt(np.mean(np.sum(pos_error_m(rb.trajectory, log.truth) ** 2, axis=1)))
-    for lag in (5.0, 60.0):
-        c = dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, fixed_lag_s=lag))
+    for lag, kind in ((5.0, "incremental"), (60.0, "incremental"), (5.0, "batch")):
+        c = dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, fixed_lag_s=lag,
+                                                               fixed_lag_kind=kind))
         rf = make_estimator("fixed-lag").run(log, c, Progress())
         rms = np.sqrt(np.mean(np.sum(pos_error_m(rf.trajectory, log.truth) ** 2, axis=1)))
-        assert rms < 1.5 * rms_b + 0.01, (lag, rms, rms_b)
+        assert rms < 1.5 * rms_b + 0.01, (lag, kind, rms, rms_b)
+        # the window's marginals (gtsam's Python BatchFixedLagSmoother has no query of its own)
+        sig = rf.extra_trajectories["causal"].pos_sigma_n
+        assert np.all(np.isfinite(sig)) and np.all(sig > 0)
 
 
 def test_config_excludes_widening_and_estimation_together():
