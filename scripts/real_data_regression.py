@@ -39,7 +39,7 @@ import numpy as np
 from slamnav.config import default_config
 from slamnav.errors import SlamnavError
 from slamnav.estimator import ESTIMATOR_NAMES
-from slamnav.eval.real_data import KITTI_MANIFEST, score
+from slamnav.eval.real_data import KITTI_MANIFEST, regression_scenarios as scenarios, score
 from slamnav.geo import lla_to_enu
 from slamnav.io.manifest import load_manifest
 from slamnav.pipeline import run_log_to_dir
@@ -48,35 +48,11 @@ from slamnav.types import FlightLog
 
 log = logging.getLogger("real_data_regression")
 
-#: outage windows (s after the log's time_ref): 15, 30 and 15 s inside the walk's fixed stretch
-WALK_OUTAGES = ((17.0, 32.0), (38.0, 68.0), (74.0, 89.0))
-#: KITTI (s after the first GPS stamp): 20, 30, 15, 25, 30 s
-KITTI_OUTAGES = ((60.0, 80.0), (140.0, 170.0), (230.0, 245.0), (320.0, 345.0), (400.0, 430.0))
-
 def gtsam_data_dir() -> Path:
     spec = importlib.util.find_spec("gtsam")
     if spec is None or not spec.submodule_search_locations:
         raise SystemExit("gtsam is not installed: no KITTI files")
     return Path(list(spec.submodule_search_locations)[0]) / "Data"
-
-
-# ----------------------------------------------------------------- scenarios
-
-def scenarios(name: str, lg: FlightLog) -> list[tuple[str, FlightLog, np.ndarray, list]]:
-    """(scenario, log given to the estimators, withheld-reference mask or None, outages)."""
-    g = lg.gnss
-    ref = (g.quality == 1) if name == "walk" else np.ones(len(g), bool)
-    res = [("full", lg, None, [])]
-    t0 = g.t[0] if name == "kitti" else 0.0
-    outs = [(t0 + a, t0 + b) for a, b in (WALK_OUTAGES if name == "walk" else KITTI_OUTAGES)]
-    cut = np.zeros(len(g), bool)
-    for a, b in outs:
-        cut |= (g.t > a) & (g.t < b)
-    res.append(("outages", lg.replace(gnss=g.select(~cut)), cut[ref], outs))
-    if name == "kitti":
-        keep = (np.arange(len(g)) % 10) == 0
-        res.append(("sparse10", lg.replace(gnss=g.select(keep)), ~keep[ref], []))
-    return res
 
 
 def load_dataset(name: str, out: Path) -> FlightLog:

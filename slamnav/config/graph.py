@@ -48,6 +48,10 @@ class GraphConfig:
     landmark_min_interval_s: float = 1.0
     #: pixel landmarks: minimum parallax (deg) between sightings before triangulating
     landmark_min_parallax_deg: float = 2.0
+    #: the Earth's rotation in the preintegration (gtsam's Coriolis option: the Earth rate on the
+    #: attitude, the Coriolis terms on velocity and position, in the Earth-fixed tangent frame
+    #: n0; docs/graph.md); off only to measure what it brings (scripts/graph_ablation.py)
+    earth_rotation: bool = True
     #: 1-sigma of the preintegration's integration noise, m/s/sqrt(s) (its square >= 1e-6, see
     #: docs/graph.md: smaller values make 4.3's Cholesky fail)
     integration_sigma: float = 1e-3

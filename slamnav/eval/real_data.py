@@ -1,12 +1,12 @@
 """Scoring of the real-data regression (``scripts/real_data_regression.py``): an estimate's antenna
-track against GNSS epochs, all of them or those withheld from it; and the manifest of the KITTI
-files of the gtsam wheel."""
+track against GNSS epochs, all of them or those withheld from it; its scenarios (GNSS outages
+cut from the log); and the manifest of the KITTI files of the gtsam wheel."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..types import Trajectory
+from ..types import FlightLog, Trajectory
 from .errors import antenna_errors
 
 KITTI_MANIFEST = """# the KITTI files of the gtsam wheel (written by scripts/real_data_regression.py and the tests)
@@ -31,6 +31,31 @@ kind = "car"             # the OXTS unit sits in the car's axes: the EKF's non-h
 mounting_rpy_deg = [0.0, 0.0, 0.0]
 """
 
+
+
+#: outage windows (s after the log's time_ref): 15, 30 and 15 s inside the walk's fixed stretch
+WALK_OUTAGES = ((17.0, 32.0), (38.0, 68.0), (74.0, 89.0))
+#: KITTI (s after the first GPS stamp): 20, 30, 15, 25, 30 s
+KITTI_OUTAGES = ((60.0, 80.0), (140.0, 170.0), (230.0, 245.0), (320.0, 345.0), (400.0, 430.0))
+
+
+def regression_scenarios(name: str, lg: FlightLog) -> list[tuple[str, FlightLog, np.ndarray | None, list]]:
+    """``(scenario, log given to the estimators, withheld-reference mask or None, outages)`` of
+    dataset ``name`` ("walk": reference = the RTK-fixed epochs; "kitti": every fix): ``full``,
+    ``outages`` (the fixes inside the windows above cut) and, for KITTI, ``sparse10``."""
+    g = lg.gnss
+    ref = (g.quality == 1) if name == "walk" else np.ones(len(g), bool)
+    res: list = [("full", lg, None, [])]
+    t0 = g.t[0] if name == "kitti" else 0.0
+    outs = [(t0 + a, t0 + b) for a, b in (WALK_OUTAGES if name == "walk" else KITTI_OUTAGES)]
+    cut = np.zeros(len(g), bool)
+    for a, b in outs:
+        cut |= (g.t > a) & (g.t < b)
+    res.append(("outages", lg.replace(gnss=g.select(~cut)), cut[ref], outs))
+    if name == "kitti":
+        keep = (np.arange(len(g)) % 10) == 0
+        res.append(("sparse10", lg.replace(gnss=g.select(keep)), ~keep[ref], []))
+    return res
 
 
 def horizontal_rms(e: np.ndarray) -> float:

@@ -57,6 +57,8 @@ def check_live_config(cfg) -> None:
     for name in _UNSUPPORTED:
         if getattr(cfg, name):
             raise ConfigError(f"graph.{name} is not available in a live run")
+    if not cfg.earth_rotation:
+        raise ConfigError("graph.earth_rotation = false (an ablation setting) is not available in a live run")
 
 
 class LiveProblem:

@@ -303,6 +303,8 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
         w_nb_b = imu.gyro[i] - R.T @ frame.omega_ie_n0
         return fb.lever_arm_velocity_n0(R, w_nb_b, arm)
 
+    omega_n0 = frame.omega_ie_n0 if cfg.earth_rotation else np.zeros(3)  # the preintegration's
+
     def build(R_start):
         Rs, ps, vs = np.empty((K, 3, 3)), np.empty((K, 3)), np.empty((K, 3))
         j0 = fix[0]
@@ -317,7 +319,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             if g_at is None or np.linalg.norm(ps[k - 1] - g_at) > _GRAVITY_REFRESH_M:
                 g_at, g_vec = ps[k - 1].copy(), frame.gravity_n0(ps[k - 1])
                 # one parameter object per gravity vector, shared by the intervals that use it
-                params = make_params(belief, g_vec, frame.omega_ie_n0, cfg.integration_sigma)
+                params = make_params(belief, g_vec, omega_n0, cfg.integration_sigma)
             p_k = params
             s = slice(seg.start[k - 1], seg.start[k])
             smp = seg.sample[s]
@@ -325,7 +327,7 @@ def build_problem(log: FlightLog, cfg: GraphConfig, extra_keyframes: np.ndarray 
             q_a = saturation_white_var(seg.dt[s], sat.accel[smp], sat.accel_rail)
             ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
             if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
-                p_k = make_params(belief, g_vec, frame.omega_ie_n0, cfg.integration_sigma,
+                p_k = make_params(belief, g_vec, omega_n0, cfg.integration_sigma,
                                   extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
                                   q_g, q_a)
             pim = integrate(p_k, zero, imu.accel[smp], imu.gyro[smp], seg.dt[s])

@@ -63,15 +63,13 @@ def test_noiseless_flight_near_zero_error(noiseless, name):
         assert lat is not None and lat.size == r.diagnostics.counters["keyframes"]
 
 
-def test_earth_rate_and_gravity_model_matter(noiseless, monkeypatch):
-    """Without Coriolis, or with one constant gravity vector, the same noiseless flight is
-    solved worse: the per-interval Earth model is what makes it near-exact."""
+def test_earth_rate_and_gravity_model_matter(noiseless):
+    """Without the Earth's rotation in the preintegration (``graph.earth_rotation = false``) the
+    same noiseless flight is solved worse: the per-interval Earth model is what makes it
+    near-exact."""
     base = np.abs(pos_error_m(make_estimator("batch").run(noiseless, default_config(), None)
                               .trajectory, noiseless.truth)).max()
-    import slamnav.graph.problem as pr
-    orig = pr.make_params
-    monkeypatch.setattr(pr, "make_params", lambda n, g, w, s: orig(n, g, np.zeros(3), s))
-    e_nocor = np.abs(pos_error_m(make_estimator("batch").run(noiseless, default_config(), None)
+    e_nocor = np.abs(pos_error_m(make_estimator("batch").run(noiseless, _cfg(earth_rotation=False), None)
                                  .trajectory, noiseless.truth)).max()
     assert e_nocor > 1.5 * base
 
