@@ -33,9 +33,16 @@ class SolveReport:
     events: list[str] = field(default_factory=list)
 
 
-#: LM stops when an iteration lowers the error by less than this (relative, absolute)
-REL_TOL = 1e-6
+#: LM stops when an iteration lowers the error by less than this (relative, absolute); 1e-9
+#: (1e-6 before): on the real walk log's outage scenario the solutions of damping factor 10 and
+#: 2 differed by 1 mm at 1e-6 and agree at 1e-9, closer to the optimum (docs/graph.md)
+REL_TOL = 1e-9
 ABS_TOL = 1e-6
+#: LM's damping factor per rejected (/ accepted) step: gtsam's default 10 jumps the damping so
+#: far after a rejected step that the next ones crawl; 2 needs 17 instead of 45 iterations on
+#: the real walk log (36 instead of 74 with the estimated IMU scale factors / misalignments),
+#: and the simulated flights 5 (no step rejected there; docs/graph.md)
+LAMBDA_FACTOR = 2.0
 
 
 def _lm(graph, init, factorization: str, max_it: int, task=None):
@@ -44,6 +51,7 @@ def _lm(graph, init, factorization: str, max_it: int, task=None):
     p.setLinearSolverType("MULTIFRONTAL_QR" if factorization == "QR" else "MULTIFRONTAL_CHOLESKY")
     p.setRelativeErrorTol(REL_TOL)
     p.setAbsoluteErrorTol(ABS_TOL)
+    p.setlambdaFactor(LAMBDA_FACTOR)
     if task is not None:
         def hook(iteration: int, error_before: float, error_after: float) -> None:
             task.set_postfix(f"error {error_after:.6g}")

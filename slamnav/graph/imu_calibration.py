@@ -69,34 +69,42 @@ def bias_step_sigmas(noise: ImuBelief, dt: float) -> np.ndarray:
                  np.full(3, max(noise.gyro_bias_rw, 1e-12) * math.sqrt(dt))]
 
 
-def _linear_factor(blocks: list, sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
-    """``sum_i A_i x_i = 0`` (1-sigmas ``sigmas``) around zero; ``blocks``: ``(key, A_i)`` of
-    bias (6 columns) and kappa (18) keys."""
+def _linear_factor(blocks: list, sigmas: np.ndarray, lin: gtsam.Values) -> gtsam.LinearContainerFactor:
+    """``sum_i A_i x_i = 0`` (1-sigmas ``sigmas``) around the zero point ``lin``
+    (:func:`zero_point`); ``blocks``: ``(key, A_i)``."""
     terms: list = []
     for key, A in blocks:
         terms += [key, np.asarray(A, float)]
     jf = gtsam.JacobianFactor(*terms, np.zeros(len(sigmas)),
                               gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float)))
-    lin = gtsam.Values()
-    for key, A in blocks:
-        lin.insert(key, gtsam.imuBias.ConstantBias() if A.shape[1] == 6 else np.zeros(KAPPA_DIM))
     return gtsam.LinearContainerFactor(jf, lin)
 
 
-def start_bias_prior(U0: np.ndarray, sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
+def zero_point(n_keyframes: int, n_segments: int) -> gtsam.Values:
+    """The linearisation point (zero) of every bias ``B(k)`` and vector ``kappa_j``, built once
+    and shared by the linear factors (a LinearContainerFactor copies only its own keys from it)."""
+    v = gtsam.Values()
+    for k in range(n_keyframes):
+        v.insert(B(k), gtsam.imuBias.ConstantBias())
+    for j in range(n_segments):
+        v.insert(KAPPA(j), np.zeros(KAPPA_DIM))
+    return v
+
+
+def start_bias_prior(U0: np.ndarray, sigmas: np.ndarray, lin: gtsam.Values) -> gtsam.LinearContainerFactor:
     """``B(0) - U_0 kappa_0 = C(0)`` with the start-up bias 1-sigmas ``sigmas`` (accel, gyro)."""
-    return _linear_factor([(B(0), np.eye(6)), (KAPPA(0), -np.asarray(U0, float))], sigmas)
+    return _linear_factor([(B(0), np.eye(6)), (KAPPA(0), -np.asarray(U0, float))], sigmas, lin)
 
 
-def bias_step_factor(k: int, U_prev: np.ndarray, U_k: np.ndarray, j: int,
-                     sigmas: np.ndarray) -> gtsam.LinearContainerFactor:
+def bias_step_factor(k: int, U_prev: np.ndarray, U_k: np.ndarray, j: int, sigmas: np.ndarray,
+                     lin: gtsam.Values) -> gtsam.LinearContainerFactor:
     """``B(k) - B(k-1) - (U_k - U_{k-1}) kappa_j = C(k) - C(k-1)``, the slow bias's random-walk
     step with 1-sigmas ``sigmas`` (6, accel then gyro). ``j``: the segment of keyframe k-1 (at a
     segment boundary both intervals use the earlier vector: gtsam's Python ``JacobianFactor``
     takes at most three keys; the chain's step over a segment, 0.5 % of the prior sigma, then
     enters the effective bias once per boundary, as the chain lets the vector drift anyway)."""
     return _linear_factor([(B(k - 1), -np.eye(6)), (B(k), np.eye(6)),
-                           (KAPPA(j), np.asarray(U_prev, float) - np.asarray(U_k, float))], sigmas)
+                           (KAPPA(j), np.asarray(U_prev, float) - np.asarray(U_k, float))], sigmas, lin)
 
 
 def kappa_prior(sigmas: np.ndarray) -> gtsam.PriorFactorVector:

@@ -224,9 +224,10 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, bel
     sig_k = ic.kappa_sigmas(belief.gyro_scale_sigma, belief.gyro_misalign_sigma,
                             belief.accel_scale_sigma, belief.accel_misalign_sigma)
     sba, sbg = belief.accel_bias_prior_sigma, belief.gyro_bias_prior_sigma
-    facs[0].append(ic.kappa_prior(sig_k))
-    facs[0].append(ic.start_bias_prior(U[0], np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]))
     seg_j = np.floor((kf_t - kf_t[0]) / ic.SEGMENT_S + 1e-9).astype(int)
+    lin = ic.zero_point(len(facs), int(seg_j[-1]) + 1)
+    facs[0].append(ic.kappa_prior(sig_k))
+    facs[0].append(ic.start_bias_prior(U[0], np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))], lin))
     values = []
     for k in range(len(facs)):
         j = int(seg_j[k])
@@ -237,7 +238,7 @@ def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, bel
                 facs[k].append(ic.kappa_between(j, sig_k, ic.SEGMENT_S))
         if k > 0:  # the random walk between the two intervals' midpoints
             facs[k].append(ic.bias_step_factor(k, U[k - 1], U[k], int(seg_j[k - 1]),
-                                               ic.bias_step_sigmas(belief, 0.5 * (T[k - 1] + T[k]))))
+                                               ic.bias_step_sigmas(belief, 0.5 * (T[k - 1] + T[k])), lin))
         values.append(v)
     return values
 

@@ -44,7 +44,7 @@ def test_bias_step_factor_error_and_derivative():
     U_prev = ic.input_matrix(rng.normal(size=3) * 3, rng.normal(size=3) * 0.3)
     U_k = ic.input_matrix(rng.normal(size=3) * 3, rng.normal(size=3) * 0.3)
     sig = rng.uniform(0.5, 2.0, 6) * 1e-3
-    fac = ic.bias_step_factor(4, U_prev, U_k, 2, sig)
+    fac = ic.bias_step_factor(4, U_prev, U_k, 2, sig, ic.zero_point(5, 3))
     x = rng.normal(size=30) * 1e-3  # B(3), B(4), kappa_2
 
     def values(x):
@@ -76,7 +76,7 @@ def test_start_bias_prior_error():
     rng = np.random.default_rng(3)
     U0 = ic.input_matrix(np.array([0.1, -0.2, -9.8]), np.array([1e-3, 0.0, 2e-3]))
     sig = np.r_[np.full(3, 0.05), np.full(3, 1e-4)]
-    fac = ic.start_bias_prior(U0, sig)
+    fac = ic.start_bias_prior(U0, sig, ic.zero_point(1, 1))
     b, kap = rng.normal(size=6) * 1e-3, rng.normal(size=18) * 1e-3
     v = gtsam.Values()
     v.insert(B(0), gtsam.imuBias.ConstantBias(b[:3], b[3:]))

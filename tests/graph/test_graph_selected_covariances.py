@@ -49,7 +49,9 @@ def test_blocks_equal_gtsam_marginals(solved, factorization):
         k = int(k)
         want = ref.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k), B(k)])).fullMatrix()
         got = sel.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k), B(k)])).fullMatrix()
-        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-12 * np.abs(want).max())
+        # atol 1e-10 of the largest entry: a near-zero cross term (-8.3e-9 of a 8e-3 block)
+        # differs by 2.4e-14 between the two eliminations at LM's solution (float64 round-off)
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-10 * np.abs(want).max())
         # a sub-group of a computed group, in another key order
         np.testing.assert_allclose(sel.jointMarginalCovariance([V(k), X(k)]).fullMatrix(),
                                    ref.jointMarginalCovariance(gtsam.KeyVector([V(k), X(k)])).fullMatrix(),
