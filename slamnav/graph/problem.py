@@ -76,7 +76,7 @@ class GraphProblem:
     counters: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
     #: per keyframe: initial values of variables other than x, v, b first used by its factors
-    #: (the slow bias c and the scale/misalignment vector k when they are estimated)
+    #: (the scale/misalignment vector k when it is estimated, air data, latencies)
     extra_values: list = field(default_factory=list)
     #: (t_start, t_end) of the standstills given zero-velocity / zero-motion factors
     standstills: tuple = ()

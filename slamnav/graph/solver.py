@@ -27,10 +27,8 @@ def isam_params(cfg, factorization: str, noise=None) -> gtsam.ISAM2Params:
         for sym, (dim, value) in ISAM2_THRESHOLDS.items():  # baro offset, wind
             th.insert((sym, np.full(dim, value)))
         if cfg.estimate_imu_scale_misalignment:
-            # the slow bias c and the scale/misalignment vector k (imu_calibration) only enter
-            # linear factors: relinearising them never changes anything (and k is in every
-            # keyframe's factors)
-            th.insert(("c", np.full(6, 1e12)))
+            # the scale/misalignment vector k (imu_calibration) only enters linear factors:
+            # relinearising it never changes anything (and it is in every keyframe's factors)
             th.insert(("k", np.full(18, 1e12)))
         p.setRelinearizeThreshold(th)
     else:
