@@ -76,7 +76,7 @@ class GraphProblem:
     counters: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
     #: per keyframe: initial values of variables other than x, v, b first used by its factors
-    #: (the slow bias c and the scale/misalignment vector k when they are estimated)
+    #: (the scale/misalignment vector k when it is estimated, air data, latencies)
     extra_values: list = field(default_factory=list)
     #: (t_start, t_end) of the standstills given zero-velocity / zero-motion factors
     standstills: tuple = ()
@@ -215,32 +215,30 @@ def unmodelled_bias_densities(log: FlightLog, seg: ImuSegments, belief: ImuBelie
 def _calibration_factors(log: FlightLog, seg: ImuSegments, kf_t: np.ndarray, belief: ImuBelief,
                          facs: list) -> list:
     """Factors of the estimated scale factors / misalignments (:mod:`.imu_calibration`) appended to
-    ``facs`` per keyframe; returns the per-keyframe initial values of ``c`` and ``k``. The
-    start-up bias prior goes on the slow bias ``c(0)``."""
+    ``facs`` per keyframe (the start-up bias prior among them); returns the per-keyframe initial
+    values of the ``k`` chain."""
     T, w_mean, f_mean = interval_means(log, seg)
     # the last keyframe has no interval of its own: it keeps the last interval's input
     w_mean, f_mean, T = np.vstack([w_mean, w_mean[-1:]]), np.vstack([f_mean, f_mean[-1:]]), np.r_[T, T[-1]]
+    U = [ic.input_matrix(f, w) for f, w in zip(f_mean, w_mean)]
     sig_k = ic.kappa_sigmas(belief.gyro_scale_sigma, belief.gyro_misalign_sigma,
                             belief.accel_scale_sigma, belief.accel_misalign_sigma)
     sba, sbg = belief.accel_bias_prior_sigma, belief.gyro_bias_prior_sigma
-    zero = bias_to_gtsam(np.zeros(3), np.zeros(3))
-    facs[0].append(ic.kappa_prior(sig_k))
-    sig0 = np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))]
-    facs[0].append(gtsam.PriorFactorConstantBias(ic.C(0), zero, gtsam.noiseModel.Diagonal.Sigmas(sig0)))
     seg_j = np.floor((kf_t - kf_t[0]) / ic.SEGMENT_S + 1e-9).astype(int)
+    lin = ic.zero_point(len(facs), int(seg_j[-1]) + 1)
+    facs[0].append(ic.kappa_prior(sig_k))
+    facs[0].append(ic.start_bias_prior(U[0], np.r_[np.full(3, max(sba, 1e-9)), np.full(3, max(sbg, 1e-12))], lin))
     values = []
     for k in range(len(facs)):
         j = int(seg_j[k])
         v = gtsam.Values()
-        v.insert(ic.C(k), zero)
         if k == 0 or j != seg_j[k - 1]:
             v.insert(ic.KAPPA(j), np.zeros(ic.KAPPA_DIM))
             if k > 0:
                 facs[k].append(ic.kappa_between(j, sig_k, ic.SEGMENT_S))
-        facs[k].append(ic.effective_bias_factor(k, f_mean[k], w_mean[k],
-                                                ic.bias_step_sigmas(belief, T[k]), j))
-        if k > 0:
-            facs[k].append(ic.slow_bias_between(k, ic.bias_step_sigmas(belief, T[k - 1])))
+        if k > 0:  # the random walk between the two intervals' midpoints
+            facs[k].append(ic.bias_step_factor(k, U[k - 1], U[k], int(seg_j[k - 1]),
+                                               ic.bias_step_sigmas(belief, 0.5 * (T[k - 1] + T[k])), lin))
         values.append(v)
     return values
 
@@ -355,12 +353,18 @@ def _arm_velocity(s: ProblemSetup, k: int, R_n0b: np.ndarray) -> np.ndarray:
     return fb.lever_arm_velocity_n0(R_n0b, w_nb_b, s.lever_arm_b)
 
 
+def _preint_omega(s: ProblemSetup) -> np.ndarray:
+    """The Earth rate the preintegration removes (n0): zero only in the ablation's
+    ``graph.earth_rotation = false``."""
+    return s.frame.omega_ie_n0 if s.cfg.earth_rotation else np.zeros(3)
+
+
 def _gravity_params(s: ProblemSetup, p_n0: np.ndarray, current: _Gravity | None) -> _Gravity:
     """``current`` while within :data:`_GRAVITY_REFRESH_M` of where it was made, else new
     parameters (one object per gravity vector, shared by the intervals that use it)."""
     if current is None or np.linalg.norm(p_n0 - current.at) > _GRAVITY_REFRESH_M:
         g_n0 = s.frame.gravity_n0(p_n0)
-        return _Gravity(p_n0.copy(), g_n0, make_params(s.belief, g_n0, s.frame.omega_ie_n0,
+        return _Gravity(p_n0.copy(), g_n0, make_params(s.belief, g_n0, _preint_omega(s),
                                                         s.cfg.integration_sigma))
     return current
 
@@ -376,7 +380,7 @@ def _interval_pim(s: ProblemSetup, k: int, grav: _Gravity):
     ex = extra is not None and (extra[0][k - 1].any() or extra[1][k - 1].any())
     params = grav.params
     if ex or q_g > 0 or q_a > 0:  # weakened: unmodelled errors, saturated samples
-        params = make_params(s.belief, grav.g_n0, s.frame.omega_ie_n0, s.cfg.integration_sigma,
+        params = make_params(s.belief, grav.g_n0, _preint_omega(s), s.cfg.integration_sigma,
                              extra[0][k - 1] if ex else None, extra[1][k - 1] if ex else None,
                              q_g, q_a)
     integrate = preintegrate_const_bias if s.calib else preintegrate
