@@ -86,6 +86,7 @@ def live_run(log: Path, folder: Path, speed: float, estimator: str = "ekf") -> d
     return {"speed": speed, "sent": sent, "received": c["imu_received"] + c["gnss_received"],
             "lost": sent - c["imu_received"] - c["gnss_received"],
             "update_latency": rec["update_latency"],
+            "update_latency_stages": rec.get("update_latency_stages"),
             "backlog_first_half_mean_s": b["first_half_mean_s"],
             "backlog_second_half_mean_s": b["second_half_mean_s"], "backlog_max_s": b["max_s"],
             "wall_s": rec["wall_time_s"],
@@ -133,8 +134,35 @@ def main() -> None:
         minute = simulate(folder, 60.0)
         speeds = [float(s) for s in a.speeds.split(",")]
         res = {e: bench(e, long, minute, folder, speeds) for e in a.estimators.split(",")}
+    sys.stdout.write(summary(res))
     json.dump(res, sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+def _ms(d: dict | None, key: str) -> str:
+    return f"{1e3 * d[key]:.1f}" if d and d.get(key) is not None else "-"
+
+
+def _line(estimator: str, label: str, r: dict) -> str:
+    lat, st = r["update_latency"], r.get("update_latency_stages") or {}
+    stages = " ".join(f"{k} {_ms(st.get(k), 'median_s')}/{_ms(st.get(k), 'p95_s')}"
+                      for k in ("queued", "reorder", "estimate"))
+    return (f"{estimator:9s} {label:>8s}  latency median/p95/max {_ms(lat, 'median_s')}/"
+            f"{_ms(lat, 'p95_s')}/{_ms(lat, 'max_s')} ms  backlog 1st/2nd half mean "
+            f"{_ms(r, 'backlog_first_half_mean_s')}/{_ms(r, 'backlog_second_half_mean_s')} ms, "
+            f"max {_ms(r, 'backlog_max_s')} ms  lost {r['lost']}  [stages median/p95 ms: {stages}]\n")
+
+
+def summary(res: dict) -> str:
+    """The figures in plain lines (ms), before the full JSON."""
+    out = []
+    for e, r in res.items():
+        if "realtime_1x" in r:
+            out.append(_line(e, "1x long", r["realtime_1x"]))
+        out += [_line(e, f"{s['speed']:g}x 1min", s) for s in r["speeds"]]
+        out.append(f"{e:9s} highest speed kept up with: {r['highest_speed_kept_up']}x; offline "
+                   f"slamnav run {r['offline_realtime_factor']:.1f}x real time\n")
+    return "".join(out)
 
 
 if __name__ == "__main__":

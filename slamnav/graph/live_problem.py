@@ -126,6 +126,11 @@ class LiveProblem:
             out += self._fix(_one(g, j))
         return out
 
+    @property
+    def waiting(self) -> bool:
+        """A fix keyframe waits for its rate sample (made at the next IMU sample)."""
+        return self._pending is not None
+
     def fix(self, t: float, lla, pos_sigma_n, vel_n, vel_sigma_n, quality: int) -> list[KeyframeInput]:
         """A GNSS fix of the stream (time-ordered with the IMU samples)."""
         fx = GnssFixes(np.array([t]), np.array([lla], float), np.array([pos_sigma_n], float),

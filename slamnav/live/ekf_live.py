@@ -55,6 +55,8 @@ class LiveEkf:
     behind = False
     #: every fix after the alignment is fused at its epoch (a latency, a published estimate)
     fused = True
+    #: no fix waits for a later sample
+    waiting = False
 
     def __init__(self, config: SlamnavConfig, meta: FlightMeta, aids: Sequence[TimedAid] = ()):
         self.config, self.cfg, self.meta = config, config.ekf, meta
@@ -90,6 +92,10 @@ class LiveEkf:
         counters["gnss_before_alignment"] = self.gnss_before_alignment
         return {"aligned": st is not None, "alignment": st.align.method if st is not None else None,
                 "counters": counters, "events": list(st.events) if st is not None else []}
+
+    def idle(self) -> list[Row]:
+        """Rows made off the critical path: none (the EKF's come with its stops)."""
+        return []
 
     def push(self, s: Sample) -> list[Row]:
         """One sample of the time-ordered stream; returns the rows that became final."""

@@ -50,15 +50,17 @@ class LiveGraph:
         self._gnss: list[GnssSample] = []
         self._tried = -np.inf
         self._prev: KeyframeEstimate | None = None
-        self._sig: np.ndarray | None = None
+        self._sig: _Sigmas | None = None  #: of the latest covariance epoch
         #: intervals whose rows are not made yet: (estimate at their start, sigmas, pieces)
         self._pend: list = []
         self._rows_wall = time.monotonic()
         self.behind = False
-        #: the last fix pushed became a keyframe estimated at once (the runner's latency and
-        #: published estimate; a fix closer than keyframe_dt_s to the previous keyframe is not
-        #: one, a fix without its rate sample yet is estimated at the next IMU sample)
+        #: the last push estimated a fix's keyframe (the runner's latency and published
+        #: estimate): a fix pushed with its rate sample already here, or the IMU sample that
+        #: completes a waiting fix; a fix closer than keyframe_dt_s to the previous keyframe is
+        #: not one
         self.fused = False
+        self._rows_due = False
         self.gnss_before_alignment = 0
 
     @property
@@ -72,16 +74,35 @@ class LiveGraph:
     @property
     def nav(self) -> np.ndarray:
         """The latest keyframe estimate as (lat, lon, h, v_n, q_nb)."""
-        return self._row_at(self._prev).nav
+        e = self._prev
+        lla, v_n, q = local_nav(self.problem.frame, e.R[None], e.p[None], e.v[None])
+        return np.r_[lla[0], v_n[0], q[0]]
+
+    @property
+    def waiting(self) -> bool:
+        """The last fix pushed is a keyframe waiting for its rate sample (the next IMU one)."""
+        return self.problem is not None and self.problem.waiting
 
     def push(self, s: Sample) -> list[Row]:
+        """One sample; the rows between keyframes come from :meth:`idle`."""
         if self.problem is None:
             return self._buffer(s)
         if isinstance(s, ImuSample):
-            return self._steps(self.problem.imu(s.t, s.gyro_b, s.accel_b))
-        kfs = self.problem.fix(s.t, s.lla, s.pos_sigma_n, s.vel_n, s.vel_sigma_n, s.quality)
+            kfs = self.problem.imu(s.t, s.gyro_b, s.accel_b)
+        else:
+            kfs = self.problem.fix(s.t, s.lla, s.pos_sigma_n, s.vel_n, s.vel_sigma_n, s.quality)
         self.fused = any(kf.fix_p_ant_n0 is not None for kf in kfs)
-        return self._steps(kfs)
+        self._steps(kfs)
+        return []
+
+    def idle(self) -> list[Row]:
+        """The rows of the intervals estimated since the last call, at most every
+        :data:`ROWS_EVERY_S` (wall): asked by the runner once an estimate is published, so
+        that they are off the update's latency."""
+        if self._rows_due and time.monotonic() - self._rows_wall >= ROWS_EVERY_S:
+            self._rows_due = False
+            return self._interval_rows()
+        return []
 
     def finish(self) -> list[Row]:
         if self.problem is None:
@@ -90,7 +111,7 @@ class LiveGraph:
         out = []
         for i, kf in enumerate(kfs):
             out += self._step(kf, last=i == len(kfs) - 1)
-        return out + self._interval_rows() + [self._row_at(self._prev)]
+        return out + self._interval_rows() + [self._newest_row()]
 
     # ---- the start
     def _buffer(self, s: Sample) -> list[Row]:
@@ -113,7 +134,8 @@ class LiveGraph:
         self.problem, self._imu, self._gnss = prob, [], []
         self.st = IncrementalStepper(self.name, self.cfg, self.meta.imu_noise, prob.arm,
                                      prob.t_last, keep_graph=False)
-        return self._steps(prob.start())
+        self._steps(prob.start())
+        return []
 
     def _start_log(self) -> FlightLog:
         im, gs = self._imu, self._gnss
@@ -127,39 +149,30 @@ class LiveGraph:
         return FlightLog(meta=self.meta, imu=imu, gnss=gnss)
 
     # ---- keyframes
-    def _steps(self, kfs) -> list[Row]:
-        out = []
+    def _steps(self, kfs) -> None:
         for kf in kfs:
-            out += self._step(kf)
-        return out
+            self._step(kf)
 
     def _step(self, kf, last: bool = False) -> list[Row]:
+        """Estimate keyframe ``kf``; ``last``: the run's last, its rows at once."""
         self.st.skip_relinearization = self.behind
         est = self.st.step(kf, last=last)
         if self._prev is not None:  # the interval k-1 -> k, integrated from keyframe k-1
             self._pend.append((self._prev, self._sig, self.problem.intervals.pop(kf.k)))
         if np.isfinite(est.cov_xv).all() and np.isfinite(est.cov_b).all():
-            self._sig = self._sigmas(est)
+            self._sig = _Sigmas(self.problem.frame, est)
         self._prev = est
-        if last or time.monotonic() - self._rows_wall >= ROWS_EVERY_S:
-            return self._interval_rows()
-        return []
-
-    def _sigmas(self, e: KeyframeEstimate) -> np.ndarray:
-        nav = nav_covariance(self.problem.frame, e.R[None], e.p[None], e.cov_xv[None])[0]
-        sd = np.sqrt(np.maximum(np.diag(nav), 0.0))
-        sb = np.sqrt(np.maximum(np.diag(e.cov_b), 0.0))  # [accel, gyro]
-        return np.r_[sd, sb[3:6], sb[0:3]]
+        self._rows_due = True
+        return self._interval_rows() if last else []
 
     def _par(self, e: KeyframeEstimate) -> np.ndarray:
         par = np.zeros(18)
         par[0:3], par[6:9] = e.bg, e.ba
         return par
 
-    def _row_at(self, e: KeyframeEstimate) -> Row:
-        """The row at the newest keyframe ``e`` (its sigmas are the newest: ``_sig``)."""
-        lla, v_n, q = local_nav(self.problem.frame, e.R[None], e.p[None], e.v[None])
-        return Row(e.t, np.r_[lla[0], v_n[0], q[0]], self._sig, self._par(e))
+    def _newest_row(self) -> Row:
+        """The row at the newest keyframe (its sigmas are the newest: ``_sig``)."""
+        return Row(self._prev.t, self.nav, _sig(self._sig), self._par(self._prev))
 
     def _interval_rows(self) -> list[Row]:
         """The causal rows of the pending intervals (without the one at the newest keyframe)."""
@@ -174,7 +187,8 @@ class LiveGraph:
         which = np.repeat(np.arange(len(self._pend)), [pc.t0.size for _, _, pc in self._pend])
         pars = [self._par(e) for e, _, _ in self._pend]
         nav = np.hstack([lla, v_n, q])
-        out = [Row(float(t[m]), nav[m], self._pend[i][1], pars[i]) for m, i in enumerate(which)]
+        sigs = [_sig(sg) for _, sg, _ in self._pend]
+        out = [Row(float(t[m]), nav[m], sigs[i], pars[i]) for m, i in enumerate(which)]
         self._pend = []
         return out
 
@@ -193,6 +207,28 @@ class LiveGraph:
                     gnss_outliers_readmitted=g.forced,
                     relinearizations_skipped=self.st.relinearizations_skipped,
                     gnss_before_alignment=self.gnss_before_alignment)
+
+
+class _Sigmas:
+    """The row sigmas of a covariance epoch's estimate (nav [pos_n, vel_n, tilt_n], gyro
+    bias, accel bias), computed once, when a row first needs them: off the update's latency."""
+
+    def __init__(self, frame, e: KeyframeEstimate):
+        self.frame, self.e = frame, e
+        self._v: np.ndarray | None = None
+
+    def get(self) -> np.ndarray:
+        if self._v is None:
+            e = self.e
+            nav = nav_covariance(self.frame, e.R[None], e.p[None], e.cov_xv[None])[0]
+            sd = np.sqrt(np.maximum(np.diag(nav), 0.0))
+            sb = np.sqrt(np.maximum(np.diag(e.cov_b), 0.0))  # [accel, gyro]
+            self._v = np.r_[sd, sb[3:6], sb[0:3]]
+        return self._v
+
+
+def _sig(s: _Sigmas | None) -> np.ndarray | None:
+    return None if s is None else s.get()
 
 
 def warm_up(config: SlamnavConfig, meta: FlightMeta, name: str, rate_hz: float = 100.0) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 from .. import __version__
 from ..config import SlamnavConfig
 from ..configtools import to_dict
+from .samples import Arrival
 
 MAX_BACKLOG_POINTS = 36_000  #: ten hours at one point per second
 
@@ -24,14 +25,20 @@ MAX_BACKLOG_POINTS = 36_000  #: ten hours at one point per second
 @dataclass
 class LiveStats:
     latencies_s: list = field(default_factory=list)
+    #: per latency: (queued, reorder, estimate) s, see :func:`latency_stages`
+    stages_s: list = field(default_factory=list)
     backlog_series: deque = field(default_factory=lambda: deque(maxlen=MAX_BACKLOG_POINTS))
     backlog_max_s: float = 0.0
     backlog_last_s: float = 0.0
     _sec: float | None = None
     _sec_max: float = 0.0
 
-    def latency(self, s: float) -> None:
-        self.latencies_s.append(s)
+    def latency(self, a: Arrival, released_s: float, now: float) -> None:
+        """Arrival ``a`` estimated (and published) at ``now``; it left the reorder buffer at
+        ``released_s``."""
+        self.latencies_s.append(now - a.arrival_s)
+        self.stages_s.append((a.dequeued_s - a.arrival_s, released_s - a.dequeued_s,
+                              now - released_s))
 
     def backlog(self, now: float, s: float) -> None:
         self.backlog_last_s = s
@@ -51,6 +58,21 @@ def latency_stats(lat) -> dict | None:
     a = np.asarray(lat, float)
     return {"count": int(a.size), "median_s": float(np.median(a)),
             "p95_s": float(np.percentile(a, 95)), "max_s": float(np.max(a))}
+
+
+#: the parts of an update latency, in order
+STAGES = ("queued", "reorder", "estimate")
+
+
+def latency_stages(st: LiveStats) -> dict | None:
+    """The update latency in its parts: ``queued`` (arrival -> taken from the reader's queue by
+    the estimator's loop: the loop was busy), ``reorder`` (-> released by the reorder buffer:
+    the wait for a sample one window newer), ``estimate`` (-> the estimate made, published and
+    counted)."""
+    if not st.stages_s:
+        return None
+    a = np.asarray(st.stages_s, float)
+    return {name: latency_stats(a[:, i]) for i, name in enumerate(STAGES)}
 
 
 def backlog_stats(st: LiveStats) -> dict:
@@ -83,6 +105,7 @@ def live_record(setup, config: SlamnavConfig, est, counters, stats: LiveStats, c
         "wall_time_s": wall,
         "trajectory_rows": csv.n_rows,
         "update_latency": latency_stats(stats.latencies_s),
+        "update_latency_stages": latency_stages(stats),
         "backlog": backlog_stats(stats),
         "stream_counters": counters.as_dict(),
         "counters": fields["counters"],

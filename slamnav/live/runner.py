@@ -10,7 +10,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -110,9 +110,12 @@ def _run(setup: LiveSetup, config: SlamnavConfig, rf: RunFolder, opts: LiveOptio
         with _signals(stop):
             for arr in arrivals:
                 csv.time_ref_s = _time_ref(clock)
+                if arr is not None and arr.sample.kind == GNSS:
+                    arr = replace(arr, dequeued_s=time.monotonic())
                 if arr is not None:
                     for a in buf.push(arr):
                         _process(a, est, sinks, stats, setup.source.behind_s)
+                sinks.rows(est.idle())  # after the estimates of this arrival are out
                 sinks.tick(stats)
             for a in buf.flush():  # the end: their wait for a newer sample is no latency
                 _process(a, est, sinks, None)
@@ -151,18 +154,42 @@ def _time_ref(clock) -> float:
 
 def _process(a: Arrival, est, sinks: "_Sinks", stats: LiveStats | None, behind_s: float = 0.0) -> None:
     """One sample into the estimator; ``behind_s`` > 0: it is told when the sample's backlog
-    is above that (isam2 then skips relinearisation; no sample is ever skipped)."""
+    is above that (isam2 then skips relinearisation; no sample is ever skipped). A fix's
+    estimate (made at its push, or at the IMU sample a waiting graph keyframe needed) is
+    published, then its latency counted from the fix's arrival."""
+    released = time.monotonic()
     if stats is not None:
-        est.behind = behind_s > 0 and time.monotonic() - a.arrival_s > behind_s
+        est.behind = behind_s > 0 and released - a.arrival_s > behind_s
     rows = est.push(a.sample)
-    now = time.monotonic()
-    if a.sample.kind == GNSS and est.aligned and est.fused:
-        sinks.estimate(a.sample.t, est)
+    fix = _estimated_fix(a, released, est, sinks)
+    if fix is not None:
+        sinks.estimate(fix[0].sample.t, est)
+        now = time.monotonic()
         if stats is not None:
-            stats.latency(now - a.arrival_s)
+            stats.latency(fix[0], fix[1], now)
+    now = time.monotonic()
     if stats is not None:
         stats.backlog(now, now - a.arrival_s)
     sinks.rows(rows)
+
+
+def _estimated_fix(a: Arrival, released: float, est, sinks: "_Sinks"):
+    """``(arrival, released)`` of the fix whose estimate the push of ``a`` made, if any; a
+    fix whose graph keyframe waits for its rate sample is held in ``sinks.waiting`` until the
+    IMU sample that completes it."""
+    if not est.aligned:
+        return None
+    if a.sample.kind == GNSS:
+        if est.fused:
+            return a, released
+        if est.waiting and sinks.waiting is None:
+            sinks.waiting = (a, released)
+        return None
+    fix = sinks.waiting
+    if est.fused and fix is not None:
+        sinks.waiting = None
+        return fix
+    return None
 
 
 def _estimator(name: str, config: SlamnavConfig, setup: LiveSetup):
@@ -190,6 +217,8 @@ class _Sinks:
             self.viz = LiveRecording(rf.recording_target, serve=opts.rerun_serve,
                                      name=opts.estimator, announce=opts.announce)
         self._t = None
+        #: (arrival, released) of a fix whose estimate waits for a later IMU sample
+        self.waiting: tuple[Arrival, float] | None = None
 
     def rows(self, rows) -> None:
         self.csv.add(rows)

@@ -36,7 +36,10 @@ Sample = Union[ImuSample, GnssSample]
 
 @dataclass(frozen=True, eq=False)
 class Arrival:
-    """A decoded sample and when it arrived (``time.monotonic()`` of this process, s)."""
+    """A decoded sample and when it arrived (``time.monotonic()`` of this process, s);
+    ``dequeued_s``: when the estimator's loop took it from the reader's queue (NaN: not
+    stamped), for the latency stages."""
 
     sample: Sample
     arrival_s: float
+    dequeued_s: float = float("nan")

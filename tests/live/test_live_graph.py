@@ -4,6 +4,8 @@ sample, and through real loopback UDP sockets (``slamnav replay`` at 5x into ``s
 from __future__ import annotations
 
 import dataclasses
+import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +15,10 @@ from slamnav.errors import ConfigError
 from slamnav.graph.estimator import make_estimator
 from slamnav.io.run_dir import extra_trajectory_file
 from slamnav.live.graph_live import LiveGraph
+from slamnav.live.live_csv import LiveCsv
+from slamnav.live.record import LiveStats
+from slamnav.live.runner import LiveOptions, _process, _Sinks
+from slamnav.live.samples import Arrival
 from slamnav.live.replay import ReplayOptions, log_samples
 from slamnav.pipeline import run_log_to_dir
 
@@ -65,6 +71,7 @@ def test_in_process_stepping_equals_offline_causal(flight, name, outage):
     rows = []
     for s in log_samples(flight):
         rows += lg.push(s)
+        rows += lg.idle()  # the runner asks after each arrival
     rows += lg.finish()
     assert np.array_equal([x.t for x in rows], ref.t)
     nav = np.array([x.nav for x in rows])
@@ -73,6 +80,28 @@ def test_in_process_stepping_equals_offline_causal(flight, name, outage):
     assert np.max(np.abs(np.abs(np.sum(nav[:, 6:10] * ref.q_nb, axis=1)) - 1.0)) < 1e-10
     assert np.max(np.abs(np.array([x.par for x in rows])[:, 0:3] - ref.gyro_bias)) < 1e-9
     assert lg.record_fields()["counters"]["keyframes"] == r.diagnostics.counters["keyframes"]
+
+
+@pytest.mark.parametrize("shift_s", [0.0, 0.002])
+def test_every_fix_keyframe_has_its_latency(flight, tmp_path, shift_s):
+    """Each fix that becomes a keyframe after the start is published and its latency counted
+    once: at its own push, or (fix times between IMU samples: ``shift_s``) at the IMU sample
+    that completes the keyframe."""
+    g = flight.gnss
+    fl = dataclasses.replace(flight, gnss=dataclasses.replace(g, t=g.t + shift_s))
+    lg, stats = LiveGraph(default_config(), fl.meta, "isam2"), LiveStats()
+    sinks = _Sinks(LiveCsv(tmp_path / "live.csv", lg.sig_cols, 0.0, "isam2"), LiveOptions(),
+                   SimpleNamespace(recording=None))
+    n_start, waited = None, 0
+    for s in log_samples(fl):
+        _process(Arrival(s, time.monotonic()), lg, sinks, stats)
+        waited += lg.waiting
+        if lg.aligned and n_start is None:  # the start buffer's keyframes have no latency
+            n_start = lg.problem.counters["gnss_factors"]
+    sinks.close()
+    if shift_s > 0:  # every fix keyframe waited (the last one may still wait: no finish)
+        assert waited == len(stats.latencies_s) + lg.waiting
+    assert len(stats.latencies_s) == lg.problem.counters["gnss_factors"] - n_start > 50
 
 
 @pytest.mark.parametrize("setting", ["unmodelled_imu_errors", "estimate_imu_scale_misalignment"])
@@ -96,6 +125,11 @@ def test_replay_into_live_equals_offline(flight, offline, tmp_path, name):
     assert dp < 0.5 and dth < 0.05, (dp, dth)
     lat = rec["update_latency"]
     assert lat["count"] > 0 and 0 < lat["median_s"] <= lat["p95_s"] <= lat["max_s"]
+    st = rec["update_latency_stages"]
+    assert all(st[k]["count"] == lat["count"] for k in ("queued", "reorder", "estimate"))
+    # a fix waits for a sample one reorder window (20 ms of stream time) newer: at 5x, 4 ms
+    # of wall time less at most one IMU period
+    assert st["reorder"]["median_s"] >= (0.02 - 0.005) / SPEED
     assert rec["counters"]["relinearizations_skipped"] == 0
     assert (out / "live.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
 
