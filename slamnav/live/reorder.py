@@ -59,6 +59,7 @@ class ReorderBuffer:
         self._late_run = 0  # late samples in a row
         self._imu_dt: float | None = None  # the nominal period: median of recent intervals
         self._recent: deque = deque(maxlen=64)
+        self._n_intervals = 0  # intervals appended to _recent
 
     def push(self, a: Arrival) -> list[Arrival]:
         """Add one arrival; returns the arrivals now released, in time order."""
@@ -111,6 +112,7 @@ class ReorderBuffer:
                 self.c.imu_samples_missing += int(round(d / self._imu_dt)) - 1
             else:
                 self._recent.append(d)
-                if self._imu_dt is None or len(self._recent) % 16 == 0:
-                    self._imu_dt = float(np.median(self._recent))
+                self._n_intervals += 1
+                if self._imu_dt is None or self._n_intervals % 16 == 0:  # (len(_recent) stays
+                    self._imu_dt = float(np.median(self._recent))  # at 64 once it is full)
         self._imu_t = t
