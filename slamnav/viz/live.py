@@ -43,8 +43,10 @@ class LiveRecording:
                  announce: Callable[[str], None] = lambda s: None):
         self.name, self.path = name, None if path is None else Path(path)
         self._diag = [P.diag_series(name, "update_latency"), P.diag_series(name, "backlog")]
+        # live: no truth, so no error plots; the diagnostics first, the time cursor following
         bp = build_blueprint([name], {}, {name: self._diag}, has_nees=False, has_biases=True,
-                             extent_m=2000.0, zoom=14.0)
+                             extent_m=2000.0, zoom=14.0, active_tab=f"{name} diagnostics",
+                             play_state="following")
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
         self._tmp = None
         if self.path is not None:

@@ -109,10 +109,13 @@ def map_zoom(extent_m: float, lat_rad: float, view_px: float = 300.0) -> float:
 
 def build_blueprint(names: list[str], extras: dict[str, list[str]], diag: dict[str, list[str]], *,
                     has_nees: bool, has_biases: bool, center=None, extent_m: float = 1000.0,
-                    zoom: float = 12.0, t_span: tuple[float, float] | None = None) -> rrb.Blueprint:
+                    zoom: float = 12.0, t_span: tuple[float, float] | None = None,
+                    active_tab: int | str = 0, play_state: str = "paused") -> rrb.Blueprint:
     """3-D view and map on the left; tabs of plots on the right: the paper's Fig. 1 quantities
     for every estimator, then per estimator its 9 error components with ±3σ (and its extra
-    trajectories), consistency and GNSS, diagnostics, IMU biases."""
+    trajectories), consistency and GNSS, diagnostics, IMU biases. ``active_tab``: the tab shown
+    first (index or name); ``play_state``: the time panel's (``"following"``: the newest data,
+    for a live recording)."""
     main = [P.seg(n) for n in names]
     ax = {}
     if t_span is not None:  # plots show the whole flight, not a window around the time cursor
@@ -165,10 +168,21 @@ def build_blueprint(names: list[str], extras: dict[str, list[str]], diag: dict[s
         rrb.MapView(origin=P.MAP, name="map", zoom=zoom),
         row_shares=[3, 2])
     return rrb.Blueprint(
-        rrb.Horizontal(left, rrb.Tabs(*tabs, active_tab=0), column_shares=[1, 1]),
-        rrb.TimePanel(state="collapsed", timeline=P.TIMELINE, play_state="paused"),
+        rrb.Horizontal(left, rrb.Tabs(*tabs, active_tab=_tab_index(tabs, active_tab)),
+                       column_shares=[1, 1]),
+        rrb.TimePanel(state="collapsed", timeline=P.TIMELINE, play_state=play_state),
         rrb.SelectionPanel(state="collapsed"), rrb.BlueprintPanel(state="collapsed"),
     )
+
+
+def _tab_index(tabs: list, tab: int | str) -> int:
+    """The index of ``tab`` (an index, or a tab's name: rerun finds only views by name)."""
+    if isinstance(tab, int):
+        return tab
+    names = [str(getattr(t, "name", "")) for t in tabs]
+    if tab not in names:
+        raise ValueError(f"no tab {tab!r} in the blueprint (tabs: {names})")
+    return names.index(tab)
 
 
 def write_recording(path: Path | None, log: FlightLog, results: Mapping, *,

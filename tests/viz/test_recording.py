@@ -190,3 +190,16 @@ def test_blueprint_views_point_at_logged_entities(rrd):
     # Fig. 1 quantities, a ±3σ grid per estimator, NEES, diagnostics and biases are arranged
     assert {"plots/errors/pos/north", "plots/errors/vel/north", "plots/nees",
             "plots/diagnostics/ekf/gnss/nis", "plots/biases/gyro_dph", "world", "map"} <= origins
+
+
+def test_blueprint_tab_by_name():
+    """A live recording opens on its diagnostics tab (rerun finds only views by name: the tab's
+    index is looked up); an unknown tab is refused."""
+    from slamnav.viz.recording import build_blueprint
+    diag = {"isam2": ["plots/diagnostics/isam2/update_latency"]}
+    bp = build_blueprint(["isam2"], {}, diag, has_nees=False, has_biases=True,
+                         active_tab="isam2 diagnostics", play_state="following")
+    tabs = bp.root_container.contents[1]
+    assert tabs.contents[tabs.active_tab].name == "isam2 diagnostics"
+    with pytest.raises(ValueError, match="no tab"):
+        build_blueprint(["isam2"], {}, diag, has_nees=False, has_biases=True, active_tab="nope")
