@@ -160,7 +160,8 @@ def summary(res: dict) -> str:
         if "realtime_1x" in r:
             out.append(_line(e, "1x long", r["realtime_1x"]))
         out += [_line(e, f"{s['speed']:g}x 1min", s) for s in r["speeds"]]
-        out.append(f"{e:9s} highest speed kept up with: {r['highest_speed_kept_up']}x; offline "
+        kept = r["highest_speed_kept_up"]
+        out.append(f"{e:9s} highest speed kept up with: {'none' if kept is None else f'{kept:g}x'}; offline "
                    f"slamnav run {r['offline_realtime_factor']:.1f}x real time\n")
     return "".join(out)
 
