@@ -20,7 +20,10 @@ Each step below is made for each estimator (no landmarks: a MAVLink stream has n
    same minute (whole process, real-time factor from its run.json); the live ratio is the
    highest kept-up speed over the offline real-time factor.
 
-Every figure is of whole processes (``python -m slamnav ...``), as a user runs them.
+Every figure is of whole processes (``python -m slamnav ...``), as a user runs them. The output:
+one plain line per run (latency median / p95 / max, backlog first / second half mean and max,
+packets lost, and run.json ``update_latency_stages``: queued / reorder / estimate), then the
+whole result as JSON. ``--minutes 1 --speeds 1 --estimators ekf,isam2`` is the 1x check.
 """
 
 from __future__ import annotations
