@@ -54,12 +54,14 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
-def _manifest(folder: Path, port: int) -> Path:
+def _manifest(folder: Path, port: int, window_s: float | None = None) -> Path:
+    """A live manifest; ``window_s``: its ``reorder_window_s`` (None: the default)."""
     p = folder / f"live_{port}.toml"
+    window = "" if window_s is None else f"reorder_window_s = {window_s}\n"
     p.write_text(f"""name = "bench"
 [source]
 url = "udp://127.0.0.1:{port}"
-idle_timeout_s = 2.0
+{window}idle_timeout_s = 2.0
 start_timeout_s = 120.0
 [imu]
 noise = {{ preset = "tactical" }}
@@ -69,10 +71,11 @@ lever_arm_m = [0.4, 0.0, -0.3]
     return p
 
 
-def live_run(log: Path, folder: Path, speed: float, estimator: str = "ekf") -> dict:
+def live_run(log: Path, folder: Path, speed: float, estimator: str = "ekf",
+             window_s: float | None = None) -> dict:
     port = _port()
     out = folder / f"live_{estimator}_{speed:g}x_{log.name}"
-    proc = _slamnav("live", str(_manifest(folder, port)), "--estimator", estimator, "--out", str(out))
+    proc = _slamnav("live", str(_manifest(folder, port, window_s)), "--estimator", estimator, "--out", str(out))
     while not (out / "live.csv").exists():
         if proc.poll() is not None:
             raise SystemExit(f"slamnav live failed: {proc.communicate()}")
@@ -110,12 +113,13 @@ def simulate(folder: Path, seconds: float) -> Path:
     return out
 
 
-def bench(estimator: str, hour: Path | None, minute: Path, folder: Path, speeds: list[float]) -> dict:
+def bench(estimator: str, hour: Path | None, minute: Path, folder: Path, speeds: list[float],
+          window_s: float | None = None) -> dict:
     res = {}
     if hour is not None:
-        res["realtime_1x"] = live_run(hour, folder, 1.0, estimator)
+        res["realtime_1x"] = live_run(hour, folder, 1.0, estimator, window_s)
     res["offline_realtime_factor"] = offline_rtf(minute, folder, estimator)
-    res["speeds"] = [live_run(minute, folder, s, estimator) for s in speeds]
+    res["speeds"] = [live_run(minute, folder, s, estimator, window_s) for s in speeds]
     kept = [r["speed"] for r in res["speeds"] if r["lost"] == 0
             and (r["backlog_second_half_mean_s"] or 0.0)
             <= (r["backlog_first_half_mean_s"] or 0.0) + KEEP_UP_BACKLOG_S]
@@ -130,13 +134,16 @@ def main() -> None:
     ap.add_argument("--minutes", type=float, default=2.0)
     ap.add_argument("--speeds", default="5,10,20,40")
     ap.add_argument("--estimators", default="ekf,isam2,fixed-lag")
+    ap.add_argument("--reorder-window", type=float, default=None,
+                    help="the live manifest's reorder_window_s (default: the manifest default)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as td:
         folder = Path(td)
         long = simulate(folder, 60 * a.minutes) if a.minutes > 0 else None  # 0: sweep only
         minute = simulate(folder, 60.0)
         speeds = [float(s) for s in a.speeds.split(",")]
-        res = {e: bench(e, long, minute, folder, speeds) for e in a.estimators.split(",")}
+        res = {e: bench(e, long, minute, folder, speeds, a.reorder_window)
+               for e in a.estimators.split(",")}
     sys.stdout.write(summary(res))
     json.dump(res, sys.stdout, indent=2)
     sys.stdout.write("\n")
