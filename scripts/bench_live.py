@@ -72,9 +72,12 @@ lever_arm_m = [0.4, 0.0, -0.3]
 
 
 def live_run(log: Path, folder: Path, speed: float, estimator: str = "ekf",
-             window_s: float | None = None) -> dict:
+             window_s: float | None = None, tag: str = "sweep") -> dict:
     port = _port()
-    out = folder / f"live_{estimator}_{speed:g}x_{log.name}"
+    # a folder of its own: the replay starts once live.csv exists (the source is open)
+    out = folder / f"live_{estimator}_{speed:g}x_{log.name}_{tag}"
+    if out.exists():
+        raise SystemExit(f"{out} exists: each live run needs a folder of its own")
     proc = _slamnav("live", str(_manifest(folder, port, window_s)), "--estimator", estimator, "--out", str(out))
     while not (out / "live.csv").exists():
         if proc.poll() is not None:
@@ -108,6 +111,8 @@ def offline_rtf(log: Path, folder: Path, estimator: str = "ekf") -> float:
 
 def simulate(folder: Path, seconds: float) -> Path:
     out = folder / f"sim_{seconds:g}"
+    if out.exists():  # --minutes 1: the same flight as the sweep's minute
+        return out
     p = _slamnav("simulate", "paper_uav", "--duration", str(seconds), "--out", str(out))
     p.communicate()
     return out
@@ -117,7 +122,7 @@ def bench(estimator: str, hour: Path | None, minute: Path, folder: Path, speeds:
           window_s: float | None = None) -> dict:
     res = {}
     if hour is not None:
-        res["realtime_1x"] = live_run(hour, folder, 1.0, estimator, window_s)
+        res["realtime_1x"] = live_run(hour, folder, 1.0, estimator, window_s, tag="long")
     res["offline_realtime_factor"] = offline_rtf(minute, folder, estimator)
     res["speeds"] = [live_run(minute, folder, s, estimator, window_s) for s in speeds]
     kept = [r["speed"] for r in res["speeds"] if r["lost"] == 0
