@@ -15,17 +15,26 @@ from ..ins.lever_arm import antenna_velocity_offset_n
 from .keys import B, V, X
 
 
+def m_estimator(kernel: str, k: float):
+    """gtsam's Huber/Cauchy m-estimator with parameter ``k`` (in sigmas), None for "none"; one
+    object may be shared by many noise models."""
+    if kernel == "none":
+        return None
+    if kernel == "huber":
+        return gtsam.noiseModel.mEstimator.Huber.Create(k)
+    if kernel == "cauchy":
+        return gtsam.noiseModel.mEstimator.Cauchy.Create(k)
+    raise ValueError(f"unknown robust kernel {kernel!r}")
+
+
+def with_estimator(model: gtsam.noiseModel.Base, est) -> gtsam.noiseModel.Base:
+    """``model`` wrapped in the m-estimator ``est`` (:func:`m_estimator`; None keeps it)."""
+    return model if est is None else gtsam.noiseModel.Robust.Create(est, model)
+
+
 def robust(model: gtsam.noiseModel.Base, kernel: str, k: float) -> gtsam.noiseModel.Base:
     """Wrap ``model`` in a Huber/Cauchy kernel with parameter ``k`` (in sigmas); "none" keeps it."""
-    if kernel == "none":
-        return model
-    if kernel == "huber":
-        est = gtsam.noiseModel.mEstimator.Huber.Create(k)
-    elif kernel == "cauchy":
-        est = gtsam.noiseModel.mEstimator.Cauchy.Create(k)
-    else:
-        raise ValueError(f"unknown robust kernel {kernel!r}")
-    return gtsam.noiseModel.Robust.Create(est, model)
+    return with_estimator(model, m_estimator(kernel, k))
 
 
 def kernel_weight(kernel: str, k: float, d: np.ndarray) -> np.ndarray:

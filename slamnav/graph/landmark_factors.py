@@ -25,7 +25,7 @@ from ..mapping.select import thin_by_interval
 from ..mapping.triangulate import max_parallax, triangulate_rays
 from ..types import ANONYMOUS, LM_PIXEL, LM_RANGE_BEARING, FlightLog, LandmarkMap
 from ..config.graph import GraphConfig
-from .factors import gaussian, kernel_weight, robust
+from .factors import gaussian, kernel_weight, m_estimator, with_estimator
 from .keys import L, X
 from .landmark_admission import admission_masks
 
@@ -58,13 +58,46 @@ def landmark_epochs(log: FlightLog, cfg: GraphConfig, online: bool = False) -> n
     return np.unique(np.concatenate(ts)) if ts else np.zeros(0)
 
 
+def bearing_range_measurements(p_b: np.ndarray, cov_b: np.ndarray):
+    """Batched: body-frame points (N, 3) with covariances (N, 3, 3) -> (list of N Unit3, ranges
+    (N,), covariances (N, 3, 3) of [bearing tangent (2), range]), the tangent in gtsam's own
+    ``Unit3.basis()`` at the measured bearing."""
+    p_b = np.asarray(p_b, float).reshape(-1, 3)
+    r = np.linalg.norm(p_b, axis=1)
+    u3 = [gtsam.Unit3(p) for p in p_b]
+    Bm = np.array([u.basis() for u in u3]).reshape(-1, 3, 2)
+    J = np.concatenate([np.swapaxes(Bm, 1, 2) / r[:, None, None], (p_b / r[:, None])[:, None, :]], 1)
+    return u3, r, J @ np.asarray(cov_b, float).reshape(-1, 3, 3) @ np.swapaxes(J, 1, 2)
+
+
 def bearing_range_measurement(p_b: np.ndarray, cov_b: np.ndarray):
     """(Unit3, range, covariance 3x3 of [bearing tangent (2), range]) of a body-frame point."""
-    r = float(np.linalg.norm(p_b))
-    u3 = gtsam.Unit3(np.asarray(p_b, float))
-    Bm = u3.basis()
-    J = np.vstack([Bm.T / r, (np.asarray(p_b) / r)[None, :]])
-    return u3, r, J @ cov_b @ J.T
+    u3, r, cov = bearing_range_measurements(p_b, cov_b)
+    return u3[0], float(r[0]), cov[0]
+
+
+class _SetMeasurements:
+    """What the factors of one observation set need, computed once for its used observations
+    (vectorised): range/bearing sets their body-frame points, Unit3 bearings, ranges and
+    [tangent, range] covariances; pixel sets their calibration and mounting. ``row[i]`` is the
+    row of observation ``i`` (-1: not used)."""
+
+    def __init__(self, o, use: np.ndarray):
+        s = o.sensor
+        idx = np.flatnonzero(use)
+        self.row = np.full(len(o), -1, int)
+        self.row[idx] = np.arange(idx.size)
+        if s.kind == LM_RANGE_BEARING:
+            self.p_b, cov_b = geom.rb_to_body(np.asarray(o.values, float)[idx],
+                                              np.asarray(o.sigma, float)[idx],
+                                              s.R_body_sensor, s.lever_arm_b)
+            self.u3, self.r, self.cov = bearing_range_measurements(self.p_b, cov_b)
+        else:
+            self.cal = gtsam.Cal3_S2(s.fx, s.fy, 0.0, s.cx, s.cy)
+            self.bPs = gtsam.Pose3(gtsam.Rot3(s.R_body_sensor), np.asarray(s.lever_arm_b, float))
+            sig = np.asarray(o.sigma, float)[idx]
+            self.sigma = sig
+            self.cov = sig[:, :, None] ** 2 * np.eye(sig.shape[1])
 
 
 class LandmarkBuilder:
@@ -82,10 +115,13 @@ class LandmarkBuilder:
                          "landmark_obs_outside_graph": 0, "landmark_obs_untriangulated": 0,
                          "landmark_obs_thinned": 0, "landmark_obs_over_online_cap": 0}
         self._kf_t = None
+        self._meas: list[_SetMeasurements] = []
+        self._est = m_estimator(cfg.landmark_robust, cfg.landmark_robust_k)
 
     def attach(self, prob) -> None:
         kf_t = prob.kf_t
         self._kf_t = kf_t
+        self._meas = []
         masks = used_masks(self.obs_sets, self.cfg, self.online)
         for si, o in enumerate(self.obs_sets):
             k = np.clip(np.searchsorted(kf_t, o.t), 0, kf_t.size - 1)
@@ -99,27 +135,24 @@ class LandmarkBuilder:
             self.counters["landmark_obs_thinned"] += int((~thin & ~anon).sum())
             self.counters["landmark_obs_over_online_cap"] += int((thin & ~use).sum())
             self.counters["landmark_obs_outside_graph"] += int((use & ~ok).sum())
+            self._meas.append(_SetMeasurements(o, use))
             for i in np.flatnonzero(ok & use):
                 self.by_k[int(k[i])].append((si, int(i)))
 
     # ------------------------------------------------------------------ factor makers
     def _factor(self, k: int, si: int, i: int):
         o = self.obs_sets[si]
-        s = o.sensor
+        m = self._meas[si]
+        row = int(m.row[i])
         j = int(o.landmark_id[i])
-        if s.kind == LM_RANGE_BEARING:
-            p_b, cov_b = geom.rb_to_body(o.values[i], o.sigma[i], s.R_body_sensor, s.lever_arm_b)
-            u3, r, cov = bearing_range_measurement(p_b, cov_b)
-            model = robust(gaussian(cov), self.cfg.landmark_robust, self.cfg.landmark_robust_k)
-            f = gtsam.BearingRangeFactor3D(X(k), L(j), u3, r, model)
+        cov = m.cov[row]
+        if o.sensor.kind == LM_RANGE_BEARING:
+            model = with_estimator(gaussian(cov), self._est)
+            f = gtsam.BearingRangeFactor3D(X(k), L(j), m.u3[row], float(m.r[row]), model)
         else:
-            model = robust(gtsam.noiseModel.Diagonal.Sigmas(np.asarray(o.sigma[i], float)),
-                           self.cfg.landmark_robust, self.cfg.landmark_robust_k)
-            cal = gtsam.Cal3_S2(s.fx, s.fy, 0.0, s.cx, s.cy)
-            bPs = gtsam.Pose3(gtsam.Rot3(s.R_body_sensor), np.asarray(s.lever_arm_b, float))
+            model = with_estimator(gtsam.noiseModel.Diagonal.Sigmas(m.sigma[row]), self._est)
             f = gtsam.GenericProjectionFactorCal3_S2(np.asarray(o.values[i], float), model, X(k),
-                                                     L(j), cal, False, False, bPs)
-            cov = np.diag(np.asarray(o.sigma[i], float) ** 2)
+                                                     L(j), m.cal, False, False, m.bPs)
         self.records.append((float(o.t[i]), f, cov))
         self.counters["landmark_factors"] += 1
         return f
@@ -137,7 +170,7 @@ class LandmarkBuilder:
                 facs.append(self._factor(k, si, i))
                 continue
             if s.kind == LM_RANGE_BEARING:
-                p_b, _ = geom.rb_to_body(o.values[i], o.sigma[i], s.R_body_sensor, s.lever_arm_b)
+                p_b = self._meas[si].p_b[self._meas[si].row[i]]
                 new_vals[L(j)] = np.asarray(p_n0 + R_n0b @ p_b, float)
                 self.initialized[j] = L(j)
                 self.counters["landmarks"] += 1
@@ -197,16 +230,18 @@ class LandmarkBuilder:
     def residual_series(self, values: gtsam.Values) -> dict[str, TimeSeries]:
         if not self.records:
             return {}
-        t, d = [], []
-        for (tt, f, cov) in self.records:
-            keys = f.keys()
-            if not all(values.exists(k) for k in keys):
-                continue
-            e = np.asarray(f.unwhitenedError(values), float)
-            d.append(float(np.sqrt(max(e @ np.linalg.solve(cov, e), 0.0))))
-            t.append(tt)
-        if not t:
+        present = {int(k) for k in values.keys()}
+        recs = [r for r in self.records if all(k in present for k in r[1].keys())]
+        if not recs:
             return {}
+        t = [r[0] for r in recs]
+        d = np.empty(len(recs))
+        for dim in {r[2].shape[0] for r in recs}:  # one batched solve per residual size
+            sel = [n for n, r in enumerate(recs) if r[2].shape[0] == dim]
+            e = np.array([recs[n][1].unwhitenedError(values) for n in sel], float)
+            C = np.array([recs[n][2] for n in sel])
+            q = np.einsum("ni,ni->n", e, np.linalg.solve(C, e[..., None])[..., 0])
+            d[sel] = np.sqrt(np.maximum(q, 0.0))
         o = np.argsort(t, kind="stable")
         t, d = np.asarray(t)[o], np.asarray(d)[o]
         w = kernel_weight(self.cfg.landmark_robust, self.cfg.landmark_robust_k, d)

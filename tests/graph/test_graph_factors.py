@@ -12,6 +12,7 @@ from slamnav.imu_belief import graph_belief
 from slamnav.graph import factors as fb
 from slamnav.graph.imu import bias_to_gtsam, imu_factor, make_params, preintegrate
 from slamnav.graph.keys import B, L, V, X
+from slamnav.graph import landmark_factors
 from slamnav.graph.landmark_factors import bearing_range_measurement
 from slamnav.graph.output import nav_covariance
 from slamnav.graph.tangent import TangentFrame
@@ -194,3 +195,20 @@ def test_nav_covariance_conversion_monte_carlo():
     E = np.array(E)
     sd = np.sqrt(np.diag(nav))
     np.testing.assert_allclose(np.cov(E.T) / np.outer(sd, sd), nav / np.outer(sd, sd), atol=0.08)
+
+
+def test_batched_bearing_range_measurements_match_one_by_one():
+    """The vectorised measurement mapping of the landmark builder equals the first-order map
+    written out point by point (gtsam's own Unit3 basis, J = [B^T / r; p^T / r])."""
+    rng = np.random.default_rng(11)
+    p_b = rng.normal(0.0, 50.0, (40, 3))
+    A = rng.normal(0.0, 0.3, (40, 3, 3))
+    C = A @ np.swapaxes(A, 1, 2) + 0.01 * np.eye(3)
+    u3s, r, cov = landmark_factors.bearing_range_measurements(p_b, C)
+    for n in range(40):
+        rn = np.linalg.norm(p_b[n])
+        Bm = gtsam.Unit3(p_b[n]).basis()
+        J = np.vstack([Bm.T / rn, p_b[n][None, :] / rn])
+        np.testing.assert_allclose(cov[n], J @ C[n] @ J.T, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(u3s[n].point3(), p_b[n] / rn, atol=1e-15)
+        assert r[n] == rn
