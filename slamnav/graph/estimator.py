@@ -26,6 +26,7 @@ from .diagnostics import downweighted, gnss_series, outlier_series
 from .latency import (MAX_PASSES, RETAG_S, fix_latency, latency_keys, latency_profile,
                       latency_report, needs_retag, retag, step_times)
 from .landmark_factors import LandmarkBuilder, landmark_epochs
+from .landmark_initial import landmark_values
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
 
@@ -58,18 +59,21 @@ def batch_landmarks(prob, lmb: LandmarkBuilder | None) -> tuple[gtsam.Values, li
     return init, lm_facs
 
 
-def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
-    """``(solution, graph, outlier keyframes, rejected aircraft samples)`` after the passes of
-    modules batch_outliers and aircraft_gate: test every fix and aircraft-sensor sample at the
-    solution, re-solve without the failing ones, until both sets are stable. A final GNSS set
-    above the plausible share of outliers is a log whose sigmas are wrong, not a fault: then
-    the fixes stay (robust kernel only) with a warning."""
+def _remove_outliers(prob, lm_facs, graph, res, cfg, rep, outliers0=frozenset(), air0=None,
+                     test_gnss: bool = True):
+    """``(solution, graph, outlier keyframes, rejected aircraft samples, skipped)`` after the
+    passes of modules batch_outliers and aircraft_gate: test every fix and aircraft-sensor
+    sample at the solution, re-solve without the failing ones, until both sets are stable
+    (``graph`` / ``res``: without ``outliers0`` / ``air0`` already; ``test_gnss`` False: the
+    fixes are not tested). A final GNSS set above the plausible share of outliers is a log whose
+    sigmas are wrong, not a fault: then the fixes stay (robust kernel only) with a warning, and
+    ``skipped`` is True."""
     res0, graph0 = res, graph
-    outliers: set[int] = set()
-    air: dict = {}
+    outliers: set[int] = set(outliers0)
+    air: dict = dict(air0 or {})
     recs, p_air = prob.aircraft_records, prob.aircraft_gate_probability
     for _ in range(_OUTLIER_PASSES):
-        found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)
+        found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg) if test_gnss else set()
         found_air = air_gate.rejected(recs, res, p_air)
         if found == outliers and air_gate.same(found_air, air):
             break
@@ -82,12 +86,33 @@ def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
         log_.warning("%s", too_many)
         prob.warnings.append(too_many)
         if not air:
-            return res0, graph0, set(), air
+            return res0, graph0, set(), air, True
         graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set(),
                               air_gate.replacements(recs, air))
         res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
         outliers = set()
-    return res, graph, outliers, air
+    return res, graph, outliers, air, bool(too_many)
+
+
+def _solve(prob, lmb, init, lm_facs, cfg, rep, task):
+    """LM and the outlier passes: ``(solution, graph, outliers, rejected aircraft samples)``.
+    With landmarks, the navigation graph and its outlier passes first, then the whole graph
+    without those outliers from that solution, the landmarks placed from it
+    (:mod:`.landmark_initial`), and the passes again at the whole solution (usually nothing
+    changes there: no re-solve)."""
+    if not lm_facs:
+        graph = without_fixes(prob.factors, prob.gnss_records, set())
+        res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
+        return _remove_outliers(prob, [], graph, res, cfg, rep)[:4]
+    nav = without_fixes(prob.factors, prob.gnss_records, set())
+    res = bt.optimize(nav, prob.initial_values(), cfg.factorization, cfg.lm_max_iterations, rep)
+    res, _, outliers, air, skipped = _remove_outliers(prob, [], nav, res, cfg, rep)
+    graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers,
+                          air_gate.replacements(prob.aircraft_records, air))
+    res = bt.optimize(graph, landmark_values(lmb, res, init), cfg.factorization,
+                      cfg.lm_max_iterations, rep, task)
+    return _remove_outliers(prob, lm_facs, graph, res, cfg, rep, outliers, air,
+                            test_gnss=not skipped)[:4]
 
 
 @dataclass
@@ -114,12 +139,10 @@ class BatchEstimator:
             prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,
                                  breaks, aircraft=config.aircraft)
         init, lm_facs = batch_landmarks(prob, lmb)
-        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set())
         t_build = time.perf_counter() - wall0
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
-            res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
-            res, graph, outliers, air = _remove_outliers(prob, lm_facs, graph, res, cfg, rep)
+            res, graph, outliers, air = _solve(prob, lmb, init, lm_facs, cfg, rep, task)
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:  # spinner
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0

@@ -110,7 +110,8 @@ class LandmarkBuilder:
         self.initialized: dict[int, int] = {}  # landmark id -> key
         self.pending: dict[int, list] = defaultdict(list)
         self.by_k: dict[int, list] = defaultdict(list)
-        self.records: list = []  # (t, factor, cov, kind)
+        self.records: list = []  # (t, factor, cov)
+        self.sightings: list[tuple[int, int, int, int]] = []  # per factor: (id, k, set, index)
         self.counters = {"landmark_factors": 0, "landmarks": 0, "landmark_obs_anonymous_dropped": 0,
                          "landmark_obs_outside_graph": 0, "landmark_obs_untriangulated": 0,
                          "landmark_obs_thinned": 0, "landmark_obs_over_online_cap": 0}
@@ -154,8 +155,13 @@ class LandmarkBuilder:
             f = gtsam.GenericProjectionFactorCal3_S2(np.asarray(o.values[i], float), model, X(k),
                                                      L(j), m.cal, False, False, m.bPs)
         self.records.append((float(o.t[i]), f, cov))
+        self.sightings.append((j, k, si, i))
         self.counters["landmark_factors"] += 1
         return f
+
+    def measurements(self, si: int) -> _SetMeasurements:
+        """The precomputed measurements of observation set ``si`` (after :meth:`attach`)."""
+        return self._meas[si]
 
     def process(self, k: int, R_n0b: np.ndarray, p_n0: np.ndarray):
         """New landmark values and factors that become available at keyframe ``k``, given the

@@ -17,15 +17,28 @@ def max_parallax(d: np.ndarray) -> float:
 
 def triangulate_rays(c: np.ndarray, d: np.ndarray) -> np.ndarray | None:
     """Least-squares intersection of rays (N >= 2); None if degenerate or behind the origins."""
-    c = np.asarray(c, float)
-    d = np.asarray(d, float)
+    x, ok = triangulate_ray_groups(c, d, np.zeros(len(c), int), 1)
+    return x[0] if ok[0] else None
+
+
+def triangulate_ray_groups(c: np.ndarray, d: np.ndarray, group: np.ndarray, n_groups: int
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`triangulate_rays` of many points at once: ray ``n`` (origin ``c[n]``, direction
+    ``d[n]``) belongs to point ``group[n]`` (0 .. ``n_groups`` - 1). Returns the points
+    (n_groups, 3) and whether each is valid (not degenerate -- condition <= 1e8 -- and in front
+    of every origin of its rays)."""
+    c = np.asarray(c, float).reshape(-1, 3)
+    d = np.asarray(d, float).reshape(-1, 3)
+    group = np.asarray(group, int)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     P = np.eye(3)[None] - d[:, :, None] * d[:, None, :]
-    A = P.sum(axis=0)
-    b = np.einsum("nij,nj->i", P, c)
-    if np.linalg.cond(A) > 1e8:
-        return None
-    x = np.linalg.solve(A, b)
-    if np.any(np.einsum("ni,ni->n", x - c, d) <= 0):
-        return None
-    return x
+    A = np.zeros((n_groups, 3, 3))
+    b = np.zeros((n_groups, 3))
+    np.add.at(A, group, P)
+    np.add.at(b, group, np.einsum("nij,nj->ni", P, c))
+    ok = np.linalg.cond(A) <= 1e8
+    x = np.zeros((n_groups, 3))
+    x[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+    behind = np.einsum("ni,ni->n", x[group] - c, d) <= 0
+    ok &= np.bincount(group[behind], minlength=n_groups) == 0
+    return x, ok
