@@ -36,7 +36,8 @@ if _flapack is None:  # an unusual scipy layout: the ordinary import
 
 @dataclass(frozen=True)
 class _Clique:
-    """One conditional ``R x_F + T x_S = d`` of the tree (copied out of gtsam's memory)."""
+    """One conditional ``R x_F + T x_S = d`` of the tree (views into gtsam's memory: valid while
+    the tree lives)."""
     keys: tuple[int, ...]  # frontals then separator
     n_frontal_keys: int
     R: np.ndarray
@@ -79,10 +80,11 @@ def _cliques(tree: gtsam.GaussianBayesTree, dims: dict[int, int]) -> dict[int, _
         if first in out:
             continue
         parent = None if c.isRoot() else int(c.parent().conditional().firstFrontalKey())
-        R = np.array(cond.R())  # copies: R() and S() are views into the tree's memory
+        # R() and S() are views into the tree's memory (no copy: a copy of every clique would
+        # double the peak memory of the pass); the caller keeps the tree alive while they are used
+        R = cond.R()
         keys = tuple(int(k) for k in cond.keys())
-        out[first] = _Clique(keys, _n_frontal_keys(keys, R.shape[1], dims), R,
-                             np.array(cond.S()), parent)
+        out[first] = _Clique(keys, _n_frontal_keys(keys, R.shape[1], dims), R, cond.S(), parent)
     return out
 
 
@@ -196,7 +198,8 @@ def selected_covariances(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values
 
 def _selected_covariances(graph, values, groups, factorization):
     dims = _key_dims(values)
-    cliques = _cliques(_eliminate(graph, values, factorization), dims)
+    tree = _eliminate(graph, values, factorization)  # alive until the end: the cliques view it
+    cliques = _cliques(tree, dims)
     owner = {k: first for first, c in cliques.items() for k in c.frontals}
     wanted: dict[int, list[int]] = {}
     for i, h in enumerate(_group_home(groups, cliques, owner)):
@@ -228,6 +231,7 @@ def _selected_covariances(graph, values, groups, factorization):
             take(k, joint)
             if f:
                 stack.append((k, joint))
+    del cliques, tree  # the views first, then the tree they point into
     return out
 
 
