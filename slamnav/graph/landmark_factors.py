@@ -130,7 +130,7 @@ class LandmarkBuilder:
             k = np.where(np.abs(kf_t[km] - o.t) < np.abs(kf_t[k] - o.t), km, k)
             ok = np.abs(kf_t[k] - o.t) <= _TOL
             anon = np.asarray(o.landmark_id) == ANONYMOUS
-            thin = used_mask(o, self.cfg)
+            thin = used_mask(o, self.cfg) if self.online else masks[si]  # batch: no cap
             use = masks[si]
             self.counters["landmark_obs_anonymous_dropped"] += int(anon.sum())
             self.counters["landmark_obs_thinned"] += int((~thin & ~anon).sum())
