@@ -33,6 +33,7 @@ from .config import SlamnavConfig
 from .configtools import to_dict
 from .errors import OutputError, SlamnavError
 from .estimator import RunResult, get_estimator
+from .memory import release_freed_memory
 from .eval.time_tags import residual_step_warning
 from .io.logs import input_summary, load_log
 from .io.run_files import RunDir, write_json
@@ -121,6 +122,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
             t_start, cpu_start = time.perf_counter(), time.process_time()
             seen = without_sensors(log, ignore_sensors).without_truth()
             result = est.run(seen, config, progress)
+            release_freed_memory()  # the estimator's graphs and trees: before the outputs
             wall, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
             _check_time_tags(log, result)
             t_write = time.perf_counter()

@@ -18,6 +18,7 @@ from ..config import SlamnavConfig
 from ..config.graph import GraphConfig
 from ..errors import UnknownEstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
+from ..memory import release_freed_memory
 from ..progress import Progress
 from ..types import FlightLog
 from . import aircraft_gate as air_gate, batch as bt
@@ -143,6 +144,7 @@ class BatchEstimator:
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
             res, graph, outliers, air = _solve(prob, lmb, init, lm_facs, cfg, rep, task)
+        release_freed_memory()  # LM's linear systems and trees: before the marginals' own
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:  # spinner
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
@@ -157,6 +159,7 @@ class BatchEstimator:
             states = bt.extract_states(res, prob.kf_t, marg, cov_idx if marg is not None else None,
                                        rep, graph, joint=True, task=task)
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
+        release_freed_memory()  # the marginals' Bayes tree: before the IMU-rate output
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
         latency = {}
         lat_series = {}
