@@ -26,7 +26,7 @@ from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
 from .latency import (MAX_PASSES, RETAG_S, fix_latency, latency_keys, latency_profile,
                       latency_report, needs_retag, retag, step_times)
-from .landmark_factors import LandmarkBuilder, landmark_epochs
+from .landmark_factors import LandmarkBuilder
 from .landmark_initial import landmark_values
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
@@ -106,7 +106,10 @@ def _solve(prob, lmb, init, lm_facs, cfg, rep, task):
         res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
         return _remove_outliers(prob, [], graph, res, cfg, rep)[:4]
     nav = without_fixes(prob.factors, prob.gnss_records, set())
-    res = bt.optimize(nav, prob.initial_values(), cfg.factorization, cfg.lm_max_iterations, rep)
+    nav_init = gtsam.Values(init)  # the navigation variables of ``init``
+    for key in lmb.initialized.values():
+        nav_init.erase(key)
+    res = bt.optimize(nav, nav_init, cfg.factorization, cfg.lm_max_iterations, rep)
     res, _, outliers, air, skipped = _remove_outliers(prob, [], nav, res, cfg, rep)
     graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers,
                           air_gate.replacements(prob.aircraft_records, air))
@@ -137,7 +140,7 @@ class BatchEstimator:
         lmb = _landmarks(log, cfg)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             breaks = tuple(log.gnss.t[list(self.latency_breaks)]) if self.latency_breaks else ()
-            prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,
+            prob = build_problem(log, cfg, lmb.epochs() if lmb else None, task,
                                  breaks, aircraft=config.aircraft)
         init, lm_facs = batch_landmarks(prob, lmb)
         t_build = time.perf_counter() - wall0

@@ -117,13 +117,25 @@ class LandmarkBuilder:
                          "landmark_obs_thinned": 0, "landmark_obs_over_online_cap": 0}
         self._kf_t = None
         self._meas: list[_SetMeasurements] = []
+        self._masks: list[np.ndarray] | None = None
         self._est = m_estimator(cfg.landmark_robust, cfg.landmark_robust_k)
+
+    def masks(self) -> list[np.ndarray]:
+        """:func:`used_masks` of the builder's sets, computed once."""
+        if self._masks is None:
+            self._masks = used_masks(self.obs_sets, self.cfg, self.online)
+        return self._masks
+
+    def epochs(self) -> np.ndarray:
+        """:func:`landmark_epochs` of the builder's sets, from the masks :meth:`attach` uses."""
+        ts = [o.t[m] for o, m in zip(self.obs_sets, self.masks()) if len(o)]
+        return np.unique(np.concatenate(ts)) if ts else np.zeros(0)
 
     def attach(self, prob) -> None:
         kf_t = prob.kf_t
         self._kf_t = kf_t
         self._meas = []
-        masks = used_masks(self.obs_sets, self.cfg, self.online)
+        masks = self.masks()
         for si, o in enumerate(self.obs_sets):
             k = np.clip(np.searchsorted(kf_t, o.t), 0, kf_t.size - 1)
             km = np.clip(k - 1, 0, kf_t.size - 1)
