@@ -18,6 +18,7 @@ from ..config import SlamnavConfig
 from ..config.graph import GraphConfig
 from ..errors import UnknownEstimatorError
 from ..estimator import RunDiagnostics, RunResult, TimeSeries
+from ..memory import release_freed_memory
 from ..progress import Progress
 from ..types import FlightLog
 from . import aircraft_gate as air_gate, batch as bt
@@ -25,7 +26,8 @@ from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
 from .latency import (MAX_PASSES, RETAG_S, fix_latency, latency_keys, latency_profile,
                       latency_report, needs_retag, retag, step_times)
-from .landmark_factors import LandmarkBuilder, landmark_epochs
+from .landmark_factors import LandmarkBuilder
+from .landmark_initial import landmark_values
 from .output import OUTPUT_NOTE, to_trajectory
 from .problem import build_problem
 
@@ -58,18 +60,21 @@ def batch_landmarks(prob, lmb: LandmarkBuilder | None) -> tuple[gtsam.Values, li
     return init, lm_facs
 
 
-def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
-    """``(solution, graph, outlier keyframes, rejected aircraft samples)`` after the passes of
-    modules batch_outliers and aircraft_gate: test every fix and aircraft-sensor sample at the
-    solution, re-solve without the failing ones, until both sets are stable. A final GNSS set
-    above the plausible share of outliers is a log whose sigmas are wrong, not a fault: then
-    the fixes stay (robust kernel only) with a warning."""
+def _remove_outliers(prob, lm_facs, graph, res, cfg, rep, outliers0=frozenset(), air0=None,
+                     test_gnss: bool = True):
+    """``(solution, graph, outlier keyframes, rejected aircraft samples, skipped)`` after the
+    passes of modules batch_outliers and aircraft_gate: test every fix and aircraft-sensor
+    sample at the solution, re-solve without the failing ones, until both sets are stable
+    (``graph`` / ``res``: without ``outliers0`` / ``air0`` already; ``test_gnss`` False: the
+    fixes are not tested). A final GNSS set above the plausible share of outliers is a log whose
+    sigmas are wrong, not a fault: then the fixes stay (robust kernel only) with a warning, and
+    ``skipped`` is True."""
     res0, graph0 = res, graph
-    outliers: set[int] = set()
-    air: dict = {}
+    outliers: set[int] = set(outliers0)
+    air: dict = dict(air0 or {})
     recs, p_air = prob.aircraft_records, prob.aircraft_gate_probability
     for _ in range(_OUTLIER_PASSES):
-        found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)
+        found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg) if test_gnss else set()
         found_air = air_gate.rejected(recs, res, p_air)
         if found == outliers and air_gate.same(found_air, air):
             break
@@ -82,12 +87,36 @@ def _remove_outliers(prob, lm_facs, graph, res, cfg, rep):
         log_.warning("%s", too_many)
         prob.warnings.append(too_many)
         if not air:
-            return res0, graph0, set(), air
+            return res0, graph0, set(), air, True
         graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set(),
                               air_gate.replacements(recs, air))
         res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
         outliers = set()
-    return res, graph, outliers, air
+    return res, graph, outliers, air, bool(too_many)
+
+
+def _solve(prob, lmb, init, lm_facs, cfg, rep, task):
+    """LM and the outlier passes: ``(solution, graph, outliers, rejected aircraft samples)``.
+    With landmarks, the navigation graph and its outlier passes first, then the whole graph
+    without those outliers from that solution, the landmarks placed from it
+    (:mod:`.landmark_initial`), and the passes again at the whole solution (usually nothing
+    changes there: no re-solve)."""
+    if not lm_facs:
+        graph = without_fixes(prob.factors, prob.gnss_records, set())
+        res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
+        return _remove_outliers(prob, [], graph, res, cfg, rep)[:4]
+    nav = without_fixes(prob.factors, prob.gnss_records, set())
+    nav_init = gtsam.Values(init)  # the navigation variables of ``init``
+    for key in lmb.initialized.values():
+        nav_init.erase(key)
+    res = bt.optimize(nav, nav_init, cfg.factorization, cfg.lm_max_iterations, rep)
+    res, _, outliers, air, skipped = _remove_outliers(prob, [], nav, res, cfg, rep)
+    graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers,
+                          air_gate.replacements(prob.aircraft_records, air))
+    res = bt.optimize(graph, landmark_values(lmb, res, init), cfg.factorization,
+                      cfg.lm_max_iterations, rep, task)
+    return _remove_outliers(prob, lm_facs, graph, res, cfg, rep, outliers, air,
+                            test_gnss=not skipped)[:4]
 
 
 @dataclass
@@ -111,15 +140,14 @@ class BatchEstimator:
         lmb = _landmarks(log, cfg)
         with progress.task("graph: preintegrate", total=None, unit="kf") as task:
             breaks = tuple(log.gnss.t[list(self.latency_breaks)]) if self.latency_breaks else ()
-            prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None, task,
+            prob = build_problem(log, cfg, lmb.epochs() if lmb else None, task,
                                  breaks, aircraft=config.aircraft)
         init, lm_facs = batch_landmarks(prob, lmb)
-        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set())
         t_build = time.perf_counter() - wall0
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
-            res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
-            res, graph, outliers, air = _remove_outliers(prob, lm_facs, graph, res, cfg, rep)
+            res, graph, outliers, air = _solve(prob, lmb, init, lm_facs, cfg, rep, task)
+        release_freed_memory()  # LM's linear systems and trees: before the marginals' own
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:  # spinner
             with_lm = lmb is not None and lmb.counters["landmarks"] > 0
@@ -134,6 +162,7 @@ class BatchEstimator:
             states = bt.extract_states(res, prob.kf_t, marg, cov_idx if marg is not None else None,
                                        rep, graph, joint=True, task=task)
             lmap = lmb.landmark_map(res, marg, prob.frame) if lmb is not None else None
+        release_freed_memory()  # the marginals' Bayes tree: before the IMU-rate output
         t_marg = time.perf_counter() - wall0 - t_build - t_solve
         latency = {}
         lat_series = {}
