@@ -11,7 +11,8 @@ coupling is a triple integral),
 ``Phi_seg`` accumulates the
 product of the block transitions since the last stored epoch (for the RTS pass).
 
-The kernel reads as its steps, each compiled on its own and inlined by LLVM: per sample
+The kernel reads as its steps, inlined into it by numba (``inline="always"``: compiled as
+one function, as before the split: ~3.5 s less first compile than separate ones): per sample
 :func:`_mechanize` and :func:`_accumulate` (the block integrals, a tuple made by
 :func:`_new_block`); per block :func:`_consider_noise`, :func:`_cov_step` (itself
 :func:`_noise_density`, :func:`_error_jacobian`, :func:`_discretize`) and :func:`_store_sigmas`.
@@ -30,7 +31,7 @@ from ..ins.error_model import nav_F_ned_kernel
 from ..types import G0_STD
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _new_block():
     """Zeroed block integrals ``(SR, SRw, SRf, M1, M2, M3, sig, SRW3, SRF3)``: ``int R dt``,
     ``int R[:, a] w_a dt``, ``int R[:, a] f_a dt``, the misalignment products, the consider
@@ -39,7 +40,7 @@ def _new_block():
             np.zeros(3), np.zeros(9), np.zeros((3, 3, 3)), np.zeros((3, 3, 3)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _clear_block(blk, have_c):
     """Zero the block integrals in place (the Schmidt ones only when there are such states)."""
     SR, SRw, SRf, M1, M2, M3, sig, SRW3, SRF3 = blk
@@ -55,7 +56,7 @@ def _clear_block(blk, have_c):
         SRF3[:, :, :] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mechanize(nav, par, pc, last_wf, dth_k, dvel_k, d, gap_dt, c, R):
     """One sample of the strapdown mechanization: ``c`` (6) receives the corrected increments,
     ``R`` the attitude after the sample; an interval longer than ``gap_dt`` resets the
@@ -70,7 +71,7 @@ def _mechanize(nav, par, pc, last_wf, dth_k, dvel_k, d, gap_dt, c, R):
         last_wf[i] = c[i] / d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _accumulate(blk, R, c, d, have_c):
     """Add one sample (attitude ``R``, corrected increments ``c`` over ``d`` s) to the block
     integrals."""
@@ -111,7 +112,7 @@ def _accumulate(blk, R, c, d, have_c):
     sig[8] += f0 * f1 * d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _consider_noise(cons, sig, T, consider):
     """The leaky integrals ``cons`` (9, in place) moved by the block's signal integrals ``sig``
     over ``T`` s; returns the body attitude and velocity variance densities (3 each) they inject
@@ -136,7 +137,7 @@ def _consider_noise(cons, sig, T, consider):
     return qb, qv
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _noise_density(n, n_est, T, SR, qc, q_att_b, q_vel_b):
     """The continuous noise: the diagonal ``qc`` plus body-axis velocity and attitude blocks
     (the consider-noise) rotated to NED with the block-mean attitude."""
@@ -155,7 +156,7 @@ def _noise_density(n, n_est, T, SR, qc, q_att_b, q_vel_b):
     return Qc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _parameter_columns(F, T, blk, par_index, decay):
     """The columns of the estimated sensor parameters (block means of the attitude-weighted
     signals) and their decay on the diagonal."""
@@ -186,7 +187,7 @@ def _parameter_columns(F, T, blk, par_index, decay):
         F[col, col] = -decay[col]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _consider_columns(F, T, SR, SRW3, SRF3, n_est, cons_code):
     """The columns of the Schmidt consider states (random constants): error on sensor axis a
     per signal j."""
@@ -209,7 +210,7 @@ def _consider_columns(F, T, SR, SRW3, SRF3, n_est, cons_code):
                     F[3 + i, col] = v / T
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _error_jacobian(nav, n, T, blk, model):
     """The block's mean error-model Jacobian F (n, n): the navigation part at the block's end
     state with the block-mean specific force, the sensor parameters', the consider states'."""
@@ -229,7 +230,7 @@ def _error_jacobian(nav, n, T, blk, model):
     return F
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _discretize(F, Qc, T):
     """``Phi = I + A + A^2/2 + A^3/6`` (``A = F T``) and ``Qd``, Van Loan's integral
     ``int_0^T e^{Fs} Qc e^{F's} ds / T`` to third order (Taylor series)."""
@@ -266,7 +267,7 @@ def _cov_step(nav, P, Phi_seg, T, blk, model, q_att_b, q_vel_b):
             Phi_seg[i, j] = Ps[i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _store_sigmas(out_sig, k_from, k_to, P, sig_idx):
     """Rows ``k_from .. k_to-1`` of ``out_sig`` receive the 1-sigmas of the states ``sig_idx``."""
     for kk in range(k_from, k_to):
