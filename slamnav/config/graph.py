@@ -94,11 +94,13 @@ class GraphConfig:
     isam2_bias_threshold_sigmas: float = 0.5
     isam2_relinearize_skip: int = 10
     #: iSAM2 wildfire threshold of the back-substitution (the online estimate of old states may
-    #: lag by up to this; the final smoothed solution is fully back-substituted). The re-
-    #: eliminated top of the tree (which holds each new keyframe) is always solved; 1.0 stops
-    #: the propagation into untouched old subtrees: ~30 % fewer CPU-seconds in the 1800 s
-    #: loop than 0.01 at +0.3 % causal RMS (docs/graph.md)
-    isam2_wildfire_threshold: float = 1.0
+    #: lag by up to this; the final smoothed solution is fully back-substituted). In mixed units
+    #: (rad, m, m/s, bias units). Not only an output lag: iSAM2 decides relinearisation from
+    #: these deltas, so stale ones keep old IMU factors linearised at a wrong attitude and bias
+    #: the new keyframe. 1.0 (~30 % fewer CPU-seconds in the 1800 s loop) left the walk log's
+    #: causal state before its first outage 1.1 deg / 0.07 m/s^2 off the causal optimum after
+    #: the start-up heading correction (outage max 13.3 -> 30.5 m; docs/graph.md)
+    isam2_wildfire_threshold: float = 0.01
     #: forced relinearisation updates at the end of an iSAM2 run (the final smoothed solution)
     #: (each with a full back-substitution first; 2 instead of 3: ~1.4 s less on the one-hour
     #: flight, paper_uav smoothed 0.3773 vs 0.3771 m = batch)

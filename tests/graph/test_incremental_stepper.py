@@ -2,10 +2,12 @@
 (slamnav/graph/stepper.py). Their outputs must be those of the one-function loop they replace:
 ``data/incremental_before.npz`` holds that loop's outputs (recorded before the split, every 20th
 row of each trajectory and the run's counters) on three short flights: GNSS outage, range-
-bearing landmarks, pixel landmarks."""
+bearing landmarks, pixel landmarks. They were recorded with ``isam2_wildfire_threshold`` 1.0,
+the default then, so the runs here pin it (the comparison is of the loop, not of the setting)."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -45,9 +47,12 @@ def summary(result, prefix: str) -> dict[str, np.ndarray]:
 @pytest.fixture(scope="module")
 def outputs():
     out = {}
+    cfg = default_config()
+    graph = dataclasses.replace(cfg.graph, isam2_wildfire_threshold=1.0)
+    cfg = dataclasses.replace(cfg, graph=graph)
     for fn, log in flights().items():
         for est in ("isam2", "fixed-lag"):
-            out.update(summary(make_estimator(est).run(log, default_config()), f"{fn}/{est}"))
+            out.update(summary(make_estimator(est).run(log, cfg), f"{fn}/{est}"))
     return out
 
 
