@@ -31,9 +31,9 @@ import numpy as np
 
 from ...errors import LogFormatError
 from ...file_guards import MAX_BINARY_LOG_BYTES, check_regular_file, log_format_error
-from .streams import CLOCK_GPST, GnssStream, ImuStream, ReadOptions, check_gnss_units, \
+from .streams import GnssStream, ImuStream, ReadOptions, check_gnss_units, \
     check_imu_units
-from .streams import monotonic
+from .streams import boot_to_gps_clock, monotonic
 
 log = logging.getLogger(__name__)
 
@@ -133,14 +133,7 @@ def _gps_offset_us(msgs: dict) -> int | None:
 
 def df_clock(time_us: np.ndarray, msgs: dict, path: Path) -> tuple[int, np.ndarray, str]:
     """Boot microseconds -> ``(t0_s, t, clock)`` on GPS time when the log has a fix."""
-    boot = time_us.astype(np.int64)
-    off = _gps_offset_us(msgs)
-    if off is None:
-        log.warning("%s: no GPS time in the log: streams stay on the log's boot clock", path)
-        return 0, boot / 1e6, f"dataflash-boot:{path.resolve()}"
-    gps_us = boot + off
-    t0 = int(gps_us[0] // 1_000_000) if gps_us.size else 0
-    return t0, (gps_us - t0 * 1_000_000) / 1e6, CLOCK_GPST
+    return boot_to_gps_clock(time_us, _gps_offset_us(msgs), path, "dataflash", "GPS time")
 
 
 def read_dataflash_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -162,6 +163,20 @@ def monotonic(t_us: np.ndarray, path, stream: str) -> np.ndarray:
     if not keep.all():
         log.warning("%s: %d repeated %s stamps dropped", path, int((~keep).sum()), stream)
     return np.flatnonzero(keep)
+
+
+def boot_to_gps_clock(boot_us: np.ndarray, gps_minus_boot_us: int | None, path: Path,
+                      kind: str, missing: str) -> tuple[int, np.ndarray, str]:
+    """Binary-log boot microseconds -> ``(t0_s, t, clock)``: on GPS time (whole second ``t0_s``
+    plus seconds ``t``) when the log gave the offset ``gps_minus_boot_us``; else, with one
+    warning naming what was ``missing``, the log's own boot clock (``"{kind}-boot:<file>"``)."""
+    boot_us = boot_us.astype(np.int64)
+    if gps_minus_boot_us is None:
+        log.warning("%s: no %s in the log: streams stay on the log's boot clock", path, missing)
+        return 0, boot_us / 1e6, f"{kind}-boot:{Path(path).resolve()}"
+    gps_us = boot_us + gps_minus_boot_us
+    t0 = int(gps_us[0] // 1_000_000) if gps_us.size else 0
+    return t0, (gps_us - t0 * 1_000_000) / 1e6, CLOCK_GPST
 
 
 # ----------------------------------------------------------------- plausibility and units

@@ -37,8 +37,8 @@ import numpy as np
 from ...errors import LogFormatError
 from ...file_guards import MAX_BINARY_LOG_BYTES, check_regular_file, log_format_error
 from .gpstime import gps_minus_utc
-from .streams import (CLOCK_GPST, GnssStream, ImuStream, ReadOptions, check_gnss_units,
-                      check_imu_units, monotonic)
+from .streams import (GnssStream, ImuStream, ReadOptions, check_gnss_units,
+                      check_imu_units, boot_to_gps_clock, monotonic)
 
 log = logging.getLogger(__name__)
 
@@ -149,16 +149,13 @@ def _utc_offset_us(topics: dict) -> int | None:
 
 
 def to_clock(boot_us: np.ndarray, topics: dict, path: Path) -> tuple[int, np.ndarray, str]:
-    boot_us = boot_us.astype(np.int64)
     off = _utc_offset_us(topics)
-    if off is None:
-        log.warning("%s: no GPS UTC time in the log: streams stay on the log's boot clock", path)
-        return 0, boot_us / 1e6, f"ulog-boot:{path.resolve()}"
-    utc_us = boot_us + off - _UNIX_TO_GPS_EPOCH_US
-    leap = gps_minus_utc(float(utc_us[0]) / 1e6) if utc_us.size else 0
-    gps_us = utc_us + leap * 1_000_000
-    t0 = int(gps_us[0] // 1_000_000) if gps_us.size else 0
-    return t0, (gps_us - t0 * 1_000_000) / 1e6, CLOCK_GPST
+    if off is not None and boot_us.size:  # UTC -> GPS: the epochs' difference and leap seconds
+        utc0_us = int(boot_us[0]) + off - _UNIX_TO_GPS_EPOCH_US
+        off = off - _UNIX_TO_GPS_EPOCH_US + gps_minus_utc(utc0_us / 1e6) * 1_000_000
+    elif off is not None:
+        off = off - _UNIX_TO_GPS_EPOCH_US
+    return boot_to_gps_clock(boot_us, off, path, "ulog", "GPS UTC time")
 
 
 def read_ulog_imu(path: str | Path, opts: ReadOptions = ReadOptions()) -> ImuStream:
