@@ -26,6 +26,8 @@ RAD_TO_ARCSEC = 180.0 / math.pi * 3600.0
 MG_TO_MPS2 = 1e-3 * G0_STD
 #: m/s^2 -> milli-g
 MPS2_TO_MG = 1e3 / G0_STD
+#: milligal -> m/s^2 (KF-GINS's accelerometer bias unit)
+MGAL_TO_MPS2 = 1e-5
 #: parts per million -> a pure ratio
 PPM_TO_RATIO = 1e-6
 #: mrad -> rad

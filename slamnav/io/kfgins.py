@@ -31,12 +31,10 @@ import yaml
 from ..errors import SlamnavError
 from ..frames import quat_to_euler
 from ..types import FlightLog, ImuNoiseSpec
-from ..units import RAD_TO_DEG, RPS_TO_DPH
+from ..units import MGAL_TO_MPS2, RAD_TO_DEG, RATIO_TO_PPM, RPS_TO_DPH
 from .atomic import atomic_path, write_text_atomic
+from .readers.gpstime import SECONDS_PER_WEEK
 
-WEEK_S = 604_800
-#: m/s^2 per mGal
-MGAL = 1e-5
 #: a random-walk bias (infinite correlation time) as KF-GINS's Gauss-Markov time, hours
 RANDOM_WALK_CORR_H = 1e6
 
@@ -51,7 +49,7 @@ class KfginsInputs:
 
 
 def _sow(t: np.ndarray, gps_start_s: int) -> np.ndarray:
-    return (gps_start_s % WEEK_S) + np.asarray(t, float)
+    return (gps_start_s % SECONDS_PER_WEEK) + np.asarray(t, float)
 
 
 def _write_rows(path: Path, rows: np.ndarray) -> Path:
@@ -92,9 +90,9 @@ def imu_noise_section(spec: ImuNoiseSpec) -> dict:
         "arw": three(spec.gyro_arw * RAD_TO_DEG * 60.0),  # rad/sqrt(s) -> deg/sqrt(h)
         "vrw": three(spec.accel_vrw * 60.0),  # m/s/sqrt(s) -> m/s/sqrt(h)
         "gbstd": three(spec.gyro_bias_sigma * RPS_TO_DPH),
-        "abstd": three(spec.accel_bias_sigma / MGAL),
-        "gsstd": three(spec.gyro_scale_sigma * 1e6),
-        "asstd": three(spec.accel_scale_sigma * 1e6),
+        "abstd": three(spec.accel_bias_sigma / MGAL_TO_MPS2),
+        "gsstd": three(spec.gyro_scale_sigma * RATIO_TO_PPM),
+        "asstd": three(spec.accel_scale_sigma * RATIO_TO_PPM),
         "corrtime": float(corr_h),
     }
 
@@ -102,10 +100,10 @@ def imu_noise_section(spec: ImuNoiseSpec) -> dict:
 def initial_sigmas(spec: ImuNoiseSpec) -> dict:
     """The initial IMU-error sigmas: the total (turn-on and in-run) bias, the scale factors."""
     gb = math.hypot(spec.gyro_bias_sigma, spec.gyro_bias_turn_on_sigma) * RPS_TO_DPH
-    ab = math.hypot(spec.accel_bias_sigma, spec.accel_bias_turn_on_sigma) / MGAL
+    ab = math.hypot(spec.accel_bias_sigma, spec.accel_bias_turn_on_sigma) / MGAL_TO_MPS2
     return {"initbgstd": [gb] * 3, "initbastd": [ab] * 3,
-            "initsgstd": [spec.gyro_scale_sigma * 1e6] * 3,
-            "initsastd": [spec.accel_scale_sigma * 1e6] * 3}
+            "initsgstd": [spec.gyro_scale_sigma * RATIO_TO_PPM] * 3,
+            "initsastd": [spec.accel_scale_sigma * RATIO_TO_PPM] * 3}
 
 
 def initial_state(log: FlightLog) -> dict:
