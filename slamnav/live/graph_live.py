@@ -15,6 +15,7 @@ without relinearisation (``relinearizations_skipped``); no sample is dropped.
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 
@@ -215,20 +216,18 @@ class _Sigmas:
 
     def __init__(self, frame, e: KeyframeEstimate):
         self.frame, self.e = frame, e
-        self._v: np.ndarray | None = None
 
-    def get(self) -> np.ndarray:
-        if self._v is None:
-            e = self.e
-            nav = nav_covariance(self.frame, e.R[None], e.p[None], e.cov_xv[None])[0]
-            sd = np.sqrt(np.maximum(np.diag(nav), 0.0))
-            sb = np.sqrt(np.maximum(np.diag(e.cov_b), 0.0))  # [accel, gyro]
-            self._v = np.r_[sd, sb[3:6], sb[0:3]]
-        return self._v
+    @functools.cached_property
+    def value(self) -> np.ndarray:
+        e = self.e
+        nav = nav_covariance(self.frame, e.R[None], e.p[None], e.cov_xv[None])[0]
+        sd = np.sqrt(np.maximum(np.diag(nav), 0.0))
+        sb = np.sqrt(np.maximum(np.diag(e.cov_b), 0.0))  # [accel, gyro]
+        return np.r_[sd, sb[3:6], sb[0:3]]
 
 
 def _sig(s: _Sigmas | None) -> np.ndarray | None:
-    return None if s is None else s.get()
+    return None if s is None else s.value
 
 
 def warm_up(config: SlamnavConfig, meta: FlightMeta, name: str, rate_hz: float = 100.0) -> None:
