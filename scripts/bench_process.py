@@ -82,7 +82,11 @@ def phases(out: Path) -> str:
     t = run.get("timings_s")
     if not t:
         return f"estimate {run['wall_time_s']:.2f} (no timings_s)"
-    return "  ".join(f"{k} {v:.2f}" for k, v in t.items())
+    out = "  ".join(f"{k} {v:.2f}" for k, v in t.items())
+    peaks = run.get("peak_memory_mb_by_phase")
+    if peaks and None not in peaks.values():
+        out += "; peak RSS at their ends " + " / ".join(f"{v:.0f}" for v in peaks.values()) + " MB"
+    return out
 
 
 class Tree:

@@ -9,8 +9,9 @@ LLA <-> ECEF and the local tangent frames go through pymap3d; the formulas of na
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-import pymap3d
 
 # WGS-84 defining constants (NIMA TR8350.2, 3rd ed., table 3.1)
 A = 6378137.0  # semi-major axis, m
@@ -26,7 +27,15 @@ GAMMA_P = 9.8321849378  # normal gravity at the poles, m/s^2
 K_SOMIGLIANA = 0.00193185265241  # (b gamma_p)/(a gamma_e) - 1, as published in TR8350.2
 M_GRAV = 0.00344978650684  # omega^2 a^2 b / GM, as published in TR8350.2
 
-_ELL = pymap3d.Ellipsoid.from_name("wgs84")
+
+
+@functools.cache
+def _pymap3d_wgs84():
+    """pymap3d and its WGS-84 ellipsoid, imported at the first conversion (its import, with
+    dateutil's parser, is ~0.05-0.1 s that an ``ekf`` run, which converts nothing, never needs)."""
+    import pymap3d
+
+    return pymap3d, pymap3d.Ellipsoid.from_name("wgs84")
 
 
 def radii(lat_rad):
@@ -89,20 +98,21 @@ def lla_rates(lat_rad, h_m, v_n):
 
 def lla_to_ecef(lla):
     """Geodetic (lat_rad, lon_rad, h_m) -> ECEF metres, ``(..., 3)``."""
-    return _pymap3d(pymap3d.geodetic2ecef, lla)
+    return _pymap3d("geodetic2ecef", lla)
 
 
 def ecef_to_lla(xyz):
     """ECEF metres -> geodetic (lat_rad, lon_rad, h_m), ``(..., 3)``."""
-    return _pymap3d(pymap3d.ecef2geodetic, xyz)
+    return _pymap3d("ecef2geodetic", xyz)
 
 
-def _pymap3d(fn, x, origin_lla=None) -> np.ndarray:
-    """``fn`` (a pymap3d conversion, WGS-84, radians) on the last axis of ``x`` (``(..., 3)``),
+def _pymap3d(name: str, x, origin_lla=None) -> np.ndarray:
+    """pymap3d's conversion ``name`` (WGS-84, radians) on the last axis of ``x`` (``(..., 3)``),
     about ``origin_lla`` for the local-frame ones."""
+    pymap3d, ell = _pymap3d_wgs84()
     x = np.asarray(x, dtype=float)
     about = () if origin_lla is None else tuple(np.asarray(origin_lla, dtype=float)[:3])
-    a, b, c = fn(x[..., 0], x[..., 1], x[..., 2], *about, ell=_ELL, deg=False)
+    a, b, c = getattr(pymap3d, name)(x[..., 0], x[..., 1], x[..., 2], *about, ell=ell, deg=False)
     return _stack3(a, b, c, x.shape[:-1])
 
 
@@ -128,12 +138,12 @@ def R_en(lat_rad, lon_rad):
 
 def lla_to_ned(lla, origin_lla):
     """Geodetic points -> local NED metres about ``origin_lla`` (tangent plane at the origin)."""
-    return _pymap3d(pymap3d.geodetic2ned, lla, origin_lla)
+    return _pymap3d("geodetic2ned", lla, origin_lla)
 
 
 def ned_to_lla(ned, origin_lla):
     """Local NED metres about ``origin_lla`` -> geodetic (lat_rad, lon_rad, h_m)."""
-    return _pymap3d(pymap3d.ned2geodetic, ned, origin_lla)
+    return _pymap3d("ned2geodetic", ned, origin_lla)
 
 
 def lla_to_enu(lla, origin_lla):

@@ -12,6 +12,8 @@ run of a process, from the process's start to the estimator's modules being load
 interpreter start-up included; for later runs of a long-lived worker, the estimator's own
 imports), ``load`` (reading the log), ``estimate`` (the estimator) and ``write`` (every output
 file but run.json itself). ``import`` and ``load`` are null when the caller passed a loaded log.
+``peak_memory_mb_by_phase`` has the same keys: the process's peak resident memory (``ru_maxrss``)
+at the end of each phase.
 """
 
 from __future__ import annotations
@@ -104,7 +106,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
                    log_path: str | Path | None = None, progress: Progress = NULL_PROGRESS,
                    rerun_path: str | Path | None = None, folder: RunFolder | None = None,
                    load_warnings: Sequence[str] = (), timings_s: dict | None = None,
-                   ignore_sensors: Sequence[str] = ()) -> RunSummary:
+                   ignore_sensors: Sequence[str] = (), peaks_mb: dict | None = None) -> RunSummary:
     """Run ``estimator`` on ``log`` (without its truth and the streams ``ignore_sensors``,
     :mod:`slamnav.sensor_selection`) and write the output folder.
 
@@ -112,7 +114,8 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
     already opened it) and swapped in only when the whole run is written: a failed or
     interrupted run leaves a previous finished run in ``out_dir`` untouched. ``load_warnings``
     are the warnings of loading the log, put first in run.json ``warnings``; ``timings_s`` may
-    carry the ``import`` and ``load`` phases the caller measured."""
+    carry the ``import`` and ``load`` phases the caller measured, ``peaks_mb`` the peak resident
+    memory at their ends."""
     if rerun_path is None and config.output.rerun:
         rerun_path = Path(out_dir) / "run.rrd"
     rf = folder if folder is not None else open_run_folder(out_dir, rerun_path)
@@ -124,6 +127,7 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
             result = est.run(seen, config, progress)
             release_freed_memory()  # the estimator's graphs and trees: before the outputs
             wall, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
+            peak_estimate = _peak_rss_mb()
             _check_time_tags(log, result)
             t_write = time.perf_counter()
             with output_errors(rf.out):
@@ -135,6 +139,8 @@ def run_log_to_dir(log: FlightLog, estimator: str, out_dir: str | Path, config: 
         run = _run_record(log, estimator, result, config, log_path, (wall, cpu, timings), files,
                           warnings)
         run["ignored_sensors"] = list(check_sensor_names(ignore_sensors))
+        run["peak_memory_mb_by_phase"] = {"import": None, "load": None, **(peaks_mb or {}),
+                                          "estimate": peak_estimate, "write": _peak_rss_mb()}
         with output_errors(rf.out):
             write_json(rf.staging / RUN_JSON, run)
         commit_run_folder(rf)
@@ -262,6 +268,7 @@ def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
         t0 = time.perf_counter()
         get_estimator(estimator)  # the estimator's modules: the end of the import phase
         t_import = time.perf_counter() - t0
+        peaks = {"import": _peak_rss_mb()}
         if not _RUNS_IN_PROCESS:
             t_import = process_age_s() or t_import
         _RUNS_IN_PROCESS.append(estimator)
@@ -269,13 +276,15 @@ def run_path_to_dir(log_path: str | Path, estimator: str, out_dir: str | Path,
         with collect_warnings() as load_warnings:
             lp = resolve_log_path(log_path)
             log = load_log(lp)
+        release_freed_memory()  # the readers' text and parse buffers: before the estimator
         timings = {"import": t_import, "load": time.perf_counter() - t0}
+        peaks["load"] = _peak_rss_mb()
     except BaseException:
         discard_run_folder(rf)
         raise
     return run_log_to_dir(log, estimator, out_dir, config, log_path=lp, progress=progress,
                           rerun_path=rerun_path, folder=rf, load_warnings=load_warnings,
-                          timings_s=timings, ignore_sensors=ignore_sensors)
+                          timings_s=timings, ignore_sensors=ignore_sensors, peaks_mb=peaks)
 
 
 __all__ = ["RunSummary", "load_log", "run_log_to_dir", "run_path_to_dir", "outputs_complete",

@@ -17,7 +17,7 @@ from slamnav.sim.textlog_case import write_car_size_log
 NOT_ON_THE_EKF_PATH = ("gtsam", "rerun", "open3d", "pandas", "dask", "matplotlib", "polars",
                        "scipy.stats", "scipy.linalg", "scipy.optimize", "scipy.spatial", "h5py",
                        "pyulog", "pymavlink", "tqdm", "numpy.f2py", "numpy.testing", "typer",
-                       "pydantic")
+                       "pydantic", "pymap3d", "dateutil")
 #: ... and the batch run path (a log without aircraft sensors: no scipy.spatial for their
 #: rotations, slamnav/graph/air_window.py)
 NOT_ON_THE_BATCH_PATH = ("numba", "rerun", "open3d", "matplotlib", "pandas", "dask", "scipy.spatial",

@@ -199,10 +199,17 @@ def _euler_sigma_diag(q_nb, att_var_n):
     return out
 
 
-def _bias_arrays(par_rows, sig_rows, fwd: ForwardResult, layout: StateLayout):
+#: the gyro and accelerometer bias columns of ``ForwardResult.par_hist``
+_BIAS_COLS = np.array([0, 1, 2, 6, 7, 8])
+
+
+def _bias_arrays(par_rows, sig_rows, fwd: ForwardResult, layout: StateLayout,
+                 accel_cols: slice = slice(6, 9)):
+    """The biases (gyro ``par_rows[:, 0:3]``, accelerometer ``par_rows[:, accel_cols]``) and
+    their sigmas where the layout estimates them."""
     out = {}
     k = 9
-    for name, sl, key in (("gyro_bias", slice(0, 3), "gyro"), ("accel_bias", slice(6, 9), "accel")):
+    for name, sl, key in (("gyro_bias", slice(0, 3), "gyro"), ("accel_bias", accel_cols, "accel")):
         out[key] = par_rows[:, sl]
         out[key + "_sig"] = None
         if layout.has(name):
@@ -223,8 +230,9 @@ def _trajectory(t, fwd: ForwardResult, layout: StateLayout, cfg, label: str) -> 
     nav = fwd.nav[k0:]
     sig = fwd.sig[k0:]
     ks = np.arange(k0, t.size)
-    par_rows = fwd.par_hist[np.searchsorted(fwd.par_k, ks, side="right") - 1]
-    b = _bias_arrays(par_rows, sig, fwd, layout)
+    # the bias columns only (gyro 0:3, accel 6:9 of the 18): the rows are an IMU-rate copy
+    par_rows = fwd.par_hist[:, _BIAS_COLS][np.searchsorted(fwd.par_k, ks, side="right") - 1]
+    b = _bias_arrays(par_rows, sig, fwd, layout, accel_cols=slice(3, 6))
     cov_t, nav_cov = _cov_epochs(t, fwd, cfg, fwd.P_plus)
     return Trajectory(t[k0:], nav[:, 0:3], nav[:, 3:6], nav[:, 6:10], sig[:, 0:3], sig[:, 3:6],
                       _euler_sigma_diag(nav[:, 6:10], sig[:, 6:9] ** 2), b["gyro"], b["accel"],

@@ -37,7 +37,15 @@ class SolveReport:
 #: (1e-6 before): on the real walk log's outage scenario the solutions of damping factor 10 and
 #: 2 differed by 1 mm at 1e-6 and agree at 1e-9, closer to the optimum (docs/graph.md)
 REL_TOL = 1e-9
-ABS_TOL = 1e-6
+#: ... or by less than ABS_TOL in absolute terms: "the step is below the noise". Near the optimum
+#: an iteration lowers the error E = 1/2 sum r' S^-1 r by 1/2 |dx|^2_H (the step's Mahalanobis
+#: length in the posterior's sigmas), so a decrease <= 1e-4 means the last step moved the joint
+#: state by <= sqrt(2e-4) = 0.014 sigma, every variable by less, and the next step is smaller
+#: still. 1e-4 (1e-6 before) saves the confirming iteration of each solve on the 510 s benchmark
+#: log (10 -> 8 iterations; positions change by <= 0.03 mm) and 2 of 16 on the real walk log's
+#: outage scenario (<= 0.08 mm; per-outage maxima 0.2498 / 0.2517 m before and after;
+#: docs/performance.md)
+ABS_TOL = 1e-4
 #: LM's damping factor per rejected (/ accepted) step: gtsam's default 10 jumps the damping so
 #: far after a rejected step that the next ones crawl; 2 needs 17 instead of 45 iterations on
 #: the real walk log (36 instead of 74 with the estimated IMU scale factors / misalignments),

@@ -151,12 +151,23 @@ def _children_joints(par: _Joint, kids: Sequence[_Clique], dims: dict[int, int],
         S_ff = Rinvs[i] @ Rinvs[i].T + G @ W.T
         S_ff = 0.5 * (S_ff + S_ff.T)
         if full[i]:
-            S_fs = -G[:, idxs[i]]
-            S = np.block([[S_ff, S_fs], [S_fs.T, _gather(S_uu, idxs[i])]])
+            S = _joint_matrix(S_ff, -G[:, idxs[i]], _gather(S_uu, idxs[i]))
             out.append(_Joint(S, _offsets(c.keys, dims)))
         else:
             out.append(_Joint(S_ff, _offsets(c.frontals, dims)))
     return out
+
+
+def _joint_matrix(S_ff: np.ndarray, S_fs: np.ndarray, S_ss: np.ndarray) -> np.ndarray:
+    """``[[S_ff, S_fs], [S_fsᵀ, S_ss]]`` (what ``np.block`` makes, without its per-call
+    checks: ~20 % of the pass's time on a 2 000-clique chain)."""
+    nf = S_ff.shape[0]
+    S = np.empty((nf + S_ss.shape[0], nf + S_ss.shape[0]))
+    S[:nf, :nf] = S_ff
+    S[:nf, nf:] = S_fs
+    S[nf:, :nf] = S_fs.T
+    S[nf:, nf:] = S_ss
+    return S
 
 
 def _group_home(groups: Sequence[Sequence[int]], cliques: dict[int, _Clique],

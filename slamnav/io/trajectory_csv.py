@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LogFormatError
-from ..frames import euler_to_quat, wrap_pi
+from ..frames import euler_to_quat, quat_to_euler, wrap_pi
 from ..types import Trajectory
 from ..units import MPS2_TO_MG, RAD_TO_DEG, RPS_TO_DPH
-from .csv_table import read_float_table, write_csv_table
+from .csv_table import read_float_table, write_csv_chunks
 from ..file_guards import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
@@ -37,27 +37,40 @@ EXTRA_GROUPS = (
 )
 
 
-def trajectory_table(tr: Trajectory, time_ref_s: float = 0.0) -> tuple[list[str], np.ndarray]:
-    """Columns and values (boundary units) of a trajectory, as written to CSV."""
-    eul = tr.euler
+#: rows per chunk of :func:`write_trajectory_csv` (8192 x 28 values: 1.8 MB of columns at a time
+#: instead of the whole table twice, ~23 MB for a 51 000-row trajectory)
+WRITE_CHUNK_ROWS = 8192
+
+
+def trajectory_table(tr: Trajectory, time_ref_s: float = 0.0,
+                     rows: slice = slice(None)) -> tuple[list[str], np.ndarray]:
+    """Columns and values (boundary units) of a trajectory (of its ``rows``), as written to CSV."""
+    eul = quat_to_euler(tr.q_nb[rows])
+    lla = tr.lla[rows]
     cols = list(BASE_COLUMNS)
     blocks = [
-        (tr.t + time_ref_s)[:, None],
-        np.degrees(tr.lla[:, :2]), tr.lla[:, 2:3], tr.vel_n,
+        (tr.t[rows] + time_ref_s)[:, None],
+        np.degrees(lla[:, :2]), lla[:, 2:3], tr.vel_n[rows],
         np.degrees(eul[:, :2]), np.mod(np.degrees(eul[:, 2:3]), 360.0),
     ]
     for fname, names, scale in EXTRA_GROUPS:
         v = getattr(tr, fname)
         if v is not None:
             cols += names
-            blocks.append(v * scale)
+            blocks.append(v[rows] * scale)
     return cols, np.hstack(blocks)
 
 
 def write_trajectory_csv(tr: Trajectory, path: str | Path, time_ref_s: float = 0.0) -> Path:
-    """Write atomically. Returns the path."""
-    cols, data = trajectory_table(tr, time_ref_s)
-    return write_csv_table(path, ",".join(cols), {c: data[:, j] for j, c in enumerate(cols)})
+    """Write atomically, streamed in chunks of ``WRITE_CHUNK_ROWS`` rows. Returns the path."""
+    cols, _ = trajectory_table(tr, time_ref_s, slice(0, 0))
+
+    def chunks():
+        for i in range(0, len(tr.t), WRITE_CHUNK_ROWS):
+            _, data = trajectory_table(tr, time_ref_s, slice(i, i + WRITE_CHUNK_ROWS))
+            yield {c: data[:, j] for j, c in enumerate(cols)}
+
+    return write_csv_chunks(path, ",".join(cols), chunks())
 
 
 def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = "", *,

@@ -87,3 +87,27 @@ def test_threaded_slices_write_the_same_bytes_as_the_stream(tmp_path, monkeypatc
     monkeypatch.setattr(csv_table, "_ROWS_PER_THREAD", 1000)
     many = write_csv_table(tmp_path / "many.csv", "t,x,n", cols).read_bytes()
     assert many == one and one.count(b"\n") == 9002
+
+
+def test_trajectory_streamed_in_chunks_is_the_whole_table(tmp_path, monkeypatch):
+    """trajectory.csv is written chunk by chunk (never the whole table at once): the file is
+    the one a single write of the whole table makes, and it reads back to the same values."""
+    from slamnav.frames import euler_to_quat
+    from slamnav.io import trajectory_csv as tc
+    from slamnav.types import Trajectory
+    rng = np.random.default_rng(5)
+    n = 1001
+    lla = np.column_stack([rng.uniform(-1.5, 1.5, n), rng.uniform(-3, 3, n), rng.normal(100, 50, n)])
+    rpy = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-3, 3, n)])
+    sig = np.abs(rng.normal(size=(n, 3)))
+    tr = Trajectory(t=np.arange(n) * 0.01, lla=lla, vel_n=rng.normal(size=(n, 3)),
+                    q_nb=euler_to_quat(rpy), pos_sigma_n=sig, gyro_bias=1e-5 * rng.normal(size=(n, 3)))
+    cols, data = tc.trajectory_table(tr, 1e9)
+    whole = write_csv_table(tmp_path / "whole.csv", ",".join(cols),
+                            {c: data[:, j] for j, c in enumerate(cols)}).read_bytes()
+    monkeypatch.setattr(tc, "WRITE_CHUNK_ROWS", 64)  # 16 chunks, the last one short
+    chunked = tc.write_trajectory_csv(tr, tmp_path / "chunked.csv", 1e9).read_bytes()
+    assert chunked == whole and chunked.count(b"\n") == n + 1
+    back = tc.read_trajectory_csv(tmp_path / "chunked.csv", 1e9)
+    np.testing.assert_array_equal(back.lla[:, 2], tr.lla[:, 2])
+    np.testing.assert_array_equal(back.pos_sigma_n, tr.pos_sigma_n)

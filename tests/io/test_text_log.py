@@ -76,6 +76,10 @@ def test_run_json_has_the_phase_timings(text_log, tmp_path):
     assert all(v > 0 for v in t.values()), t
     assert t["estimate"] == run["wall_time_s"]
     assert sum(t.values()) <= wall  # phases of the one process, which also wrote run.json
+    # the peak resident memory at each phase's end: it only grows, numpy alone is > 15 MB
+    m = run["peak_memory_mb_by_phase"]
+    assert list(m) == list(t) and 15 < m["import"] <= m["load"] <= m["estimate"] <= m["write"]
+    assert m["write"] <= run["peak_memory_mb"]
 
 
 def test_euroc_crlf_file_reads_the_same(text_log, tmp_path):
