@@ -4,13 +4,14 @@
   the columns; float64 values are written in the shortest text that round-trips exactly
   (``repr``), integers as integers. pyarrow's writer is single-threaded: a table is streamed
   into the file in pyarrow's row batches (:func:`write_csv_chunks`: a caller's chunks of rows
-  in turn, so that the whole table is never built); very large ones (from ``2 * _ROWS_PER_THREAD`` rows)
-  are formatted in row slices on a few threads (it releases the GIL) and written in order.
+  in turn, so that the whole table is never built); very large ones (from
+  ``2 * _ROWS_PER_THREAD`` rows) are formatted in row slices on a few threads (it releases the
+  GIL) and written in order.
 - :func:`read_float_table`: the rows of plain numeric CSV text as a float64 array, or ``None``
-  when anything is off (parsed by one thread: on a 7 MB, 51 000-row IMU file pyarrow's thread
-  pool costs as much CPU and wall time and 6-8 MB more resident memory) (a field that is not a number, a ragged row, non-finite values): the
+  when anything is off (a field that is not a number, a ragged row, non-finite values): the
   caller then parses line by line to name the bad line. pyarrow's own messages name rows of a
-  block, not lines of the file.
+  block, not lines of the file. Parsed by one thread: on a 7 MB, 51 000-row IMU file pyarrow's
+  thread pool costs as much CPU and wall time and 6-8 MB more resident memory.
 """
 
 from __future__ import annotations
