@@ -198,3 +198,26 @@ def test_log_without_aircraft_sensors_loads_them_as_none(tiny_log, tmp_path):
     assert (back.baro, back.mag, back.airspeed, back.onboard) == (None, None, None, None)
     with h5py.File(tmp_path / "f.h5", "r") as f:
         assert not {"baro", "mag", "airspeed", "onboard"} & set(f)
+
+
+@pytest.mark.parametrize("threads_at", [None, 500])
+def test_trajectory_csv_written_in_chunks_is_the_whole_table_written_at_once(tmp_path, monkeypatch,
+                                                                           threads_at):
+    """The chunked write (each chunk's columns computed on its own, on one thread or several)
+    makes the bytes of pyarrow's CSV writer given the whole table in one call."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    from slamnav.io import csv_table
+    from slamnav.io.trajectory_csv import trajectory_table
+    tr, _ = _traj(n=2503)
+    cols, data = trajectory_table(tr, 1.4e9)
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(pa.table({c: data[:, j].copy() for j, c in enumerate(cols)}), sink,
+                    pacsv.WriteOptions(include_header=False))
+    whole = (",".join(cols) + "\n").encode() + sink.getvalue().to_pybytes()
+    monkeypatch.setattr(csv_table, "CHUNK_ROWS", 300)
+    if threads_at:
+        monkeypatch.setattr(csv_table, "_ROWS_PER_THREAD", threads_at)
+    p = write_trajectory_csv(tr, tmp_path / "t.csv", time_ref_s=1.4e9)
+    assert p.read_bytes() == whole and whole.count(b"\n") == 2504

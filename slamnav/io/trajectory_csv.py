@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LogFormatError
-from ..frames import euler_to_quat, wrap_pi
+from ..frames import euler_to_quat, quat_to_euler, wrap_pi
 from ..types import Trajectory
 from ..units import MPS2_TO_MG, RAD_TO_DEG, RPS_TO_DPH
-from .csv_table import read_float_table, write_csv_table
+from .csv_table import read_float_table, row_slices, write_csv_chunks, write_threads
 from ..file_guards import MAX_TEXT_LOG_BYTES, check_regular_file, log_format_error
 
 BASE_COLUMNS = ("t", "lat_deg", "lon_deg", "h_m", "v_n", "v_e", "v_d", "roll_deg", "pitch_deg",
@@ -37,27 +37,45 @@ EXTRA_GROUPS = (
 )
 
 
-def trajectory_table(tr: Trajectory, time_ref_s: float = 0.0) -> tuple[list[str], np.ndarray]:
-    """Columns and values (boundary units) of a trajectory, as written to CSV."""
-    eul = tr.euler
-    cols = list(BASE_COLUMNS)
+def trajectory_columns(tr: Trajectory) -> list[str]:
+    """The column names of a trajectory's CSV (the extras it has)."""
+    return list(BASE_COLUMNS) + [c for fname, names, _ in EXTRA_GROUPS
+                                 if getattr(tr, fname) is not None for c in names]
+
+
+def _blocks(tr: Trajectory, rows: slice, time_ref_s: float) -> list[np.ndarray]:
+    """The values (boundary units) of the rows ``rows``, as (n, k) blocks in column order."""
+    eul = quat_to_euler(tr.q_nb[rows])
+    lla = tr.lla[rows]
     blocks = [
-        (tr.t + time_ref_s)[:, None],
-        np.degrees(tr.lla[:, :2]), tr.lla[:, 2:3], tr.vel_n,
+        (tr.t[rows] + time_ref_s)[:, None],
+        np.degrees(lla[:, :2]), lla[:, 2:3], tr.vel_n[rows],
         np.degrees(eul[:, :2]), np.mod(np.degrees(eul[:, 2:3]), 360.0),
     ]
-    for fname, names, scale in EXTRA_GROUPS:
+    for fname, _, scale in EXTRA_GROUPS:
         v = getattr(tr, fname)
         if v is not None:
-            cols += names
-            blocks.append(v * scale)
-    return cols, np.hstack(blocks)
+            blocks.append(v[rows] * scale)
+    return blocks
+
+
+def trajectory_table(tr: Trajectory, time_ref_s: float = 0.0) -> tuple[list[str], np.ndarray]:
+    """Columns and values (boundary units) of a trajectory, as written to CSV."""
+    return trajectory_columns(tr), np.hstack(_blocks(tr, slice(None), time_ref_s))
+
+
+def _chunk_columns(tr: Trajectory, cols: list[str], rows: slice, time_ref_s: float
+                   ) -> dict[str, np.ndarray]:
+    data = np.hstack(_blocks(tr, rows, time_ref_s))
+    return {c: data[:, j] for j, c in enumerate(cols)}
 
 
 def write_trajectory_csv(tr: Trajectory, path: str | Path, time_ref_s: float = 0.0) -> Path:
-    """Write atomically. Returns the path."""
-    cols, data = trajectory_table(tr, time_ref_s)
-    return write_csv_table(path, ",".join(cols), {c: data[:, j] for j, c in enumerate(cols)})
+    """Write atomically, in row chunks computed one at a time (a long trajectory's table and
+    text are never held whole). Returns the path."""
+    cols, n = trajectory_columns(tr), len(tr.t)
+    chunks = (_chunk_columns(tr, cols, sl, time_ref_s) for sl in row_slices(n))
+    return write_csv_chunks(path, ",".join(cols), chunks, write_threads(n))
 
 
 def read_trajectory_csv(path: str | Path, time_ref_s: float = 0.0, label: str = "", *,

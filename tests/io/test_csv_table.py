@@ -85,5 +85,6 @@ def test_threaded_slices_write_the_same_bytes_as_the_stream(tmp_path, monkeypatc
     cols = {"t": np.arange(9001) * 0.01, "x": rng.normal(size=9001), "n": np.arange(9001)}
     one = write_csv_table(tmp_path / "one.csv", "t,x,n", cols).read_bytes()
     monkeypatch.setattr(csv_table, "_ROWS_PER_THREAD", 1000)
+    monkeypatch.setattr(csv_table, "CHUNK_ROWS", 700)  # 13 chunks, more than threads + 1 in flight
     many = write_csv_table(tmp_path / "many.csv", "t,x,n", cols).read_bytes()
     assert many == one and one.count(b"\n") == 9002
