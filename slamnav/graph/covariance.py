@@ -88,17 +88,22 @@ def _cliques(tree: gtsam.GaussianBayesTree, dims: dict[int, int]) -> dict[int, _
     return out
 
 
-def _offsets(keys: Sequence[int], dims: dict[int, int]) -> dict[int, np.ndarray]:
+def _offsets(keys: Sequence[int], dims: dict[int, int]) -> dict[int, range]:
     """The rows of each key in a matrix over ``keys`` (each key's tangent dimensions)."""
     out, o = {}, 0
     for k in keys:
-        out[k] = np.arange(o, o + dims[k])
+        out[k] = range(o, o + dims[k])
         o += dims[k]
     return out
 
 
-def _positions(where: dict[int, np.ndarray], keys: Sequence[int]) -> np.ndarray:
-    return np.concatenate([where[k] for k in keys])
+def _positions(where: dict[int, range], keys: Sequence[int]) -> np.ndarray:
+    """The rows of ``keys`` (in that order) in a matrix laid out by ``where``: one index array
+    built from the runs' starts and lengths (no array per key)."""
+    runs = [where[k] for k in keys]
+    start = np.fromiter((r.start for r in runs), np.intp, len(runs))
+    size = np.fromiter((len(r) for r in runs), np.intp, len(runs))
+    return np.repeat(start - (np.cumsum(size) - size), size) + np.arange(int(size.sum()))
 
 
 def _upper_inverse(R: np.ndarray) -> np.ndarray:
@@ -109,7 +114,11 @@ def _upper_inverse(R: np.ndarray) -> np.ndarray:
     return Rinv
 
 
-def _gather(S: np.ndarray, idx: np.ndarray) -> np.ndarray:
+def _gather(S: np.ndarray, idx: np.ndarray, copy: bool = True) -> np.ndarray:
+    """``S[idx][:, idx]``; a contiguous ``idx`` is a slice (a view of ``S`` unless ``copy``)."""
+    if idx.size and idx[-1] - idx[0] + 1 == idx.size and (np.diff(idx) == 1).all():
+        block = S[idx[0]:idx[-1] + 1, idx[0]:idx[-1] + 1]
+        return block.copy() if copy else block
     return S.take(idx, axis=0).take(idx, axis=1)
 
 
@@ -117,7 +126,7 @@ def _gather(S: np.ndarray, idx: np.ndarray) -> np.ndarray:
 class _Joint:
     """A clique's joint covariance over its keys (frontals, separator) and where each key is."""
     S: np.ndarray
-    where: dict[int, np.ndarray]
+    where: dict[int, range]
 
 
 def _root_joint(c: _Clique, dims: dict[int, int]) -> _Joint:
@@ -134,7 +143,7 @@ def _children_joints(par: _Joint, kids: Sequence[_Clique], dims: dict[int, int],
     seps = [c.separator for c in kids]
     union = sorted({k for sep in seps for k in sep}, key=lambda k: par.where[k][0])
     where_u = _offsets(union, dims)
-    S_uu = _gather(par.S, _positions(par.where, union))
+    S_uu = _gather(par.S, _positions(par.where, union), copy=False)  # read only
     rows = np.cumsum([0] + [c.n_frontal_dim for c in kids])
     W_all = np.zeros((int(rows[-1]), S_uu.shape[0]))
     idxs, Rinvs = [], []
@@ -152,11 +161,19 @@ def _children_joints(par: _Joint, kids: Sequence[_Clique], dims: dict[int, int],
         S_ff = 0.5 * (S_ff + S_ff.T)
         if full[i]:
             S_fs = -G[:, idxs[i]]
-            S = np.block([[S_ff, S_fs], [S_fs.T, _gather(S_uu, idxs[i])]])
-            out.append(_Joint(S, _offsets(c.keys, dims)))
+            out.append(_Joint(_joint_matrix(S_ff, S_fs, _gather(S_uu, idxs[i], copy=False)),
+                              _offsets(c.keys, dims)))
         else:
             out.append(_Joint(S_ff, _offsets(c.frontals, dims)))
     return out
+
+
+def _joint_matrix(S_ff: np.ndarray, S_fs: np.ndarray, S_ss: np.ndarray) -> np.ndarray:
+    """``[[S_ff, S_fs], [S_fsᵀ, S_ss]]`` in one new array."""
+    f = S_ff.shape[0]
+    S = np.empty((f + S_ss.shape[0],) * 2)
+    S[:f, :f], S[:f, f:], S[f:, :f], S[f:, f:] = S_ff, S_fs, S_fs.T, S_ss
+    return S
 
 
 def _group_home(groups: Sequence[Sequence[int]], cliques: dict[int, _Clique],

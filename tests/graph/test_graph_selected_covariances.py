@@ -77,3 +77,21 @@ def test_batch_map_sigmas_come_from_the_selected_blocks():
     m = lmb.landmark_map(res, marg, prob.frame)
     ref = lmb.landmark_map(res, gtsam.Marginals(graph, res), prob.frame)
     np.testing.assert_allclose(m.sigma_n, ref.sigma_n, rtol=1e-6)
+
+
+def test_the_pass_gathers_rows_and_columns_as_fancy_indexing_does():
+    """The pass's index helpers: the rows of keys in a laid-out matrix (runs of each key's
+    dimensions, any key order) and the gathered block (a slice when contiguous, a copy unless
+    asked for a view) against numpy's ``ix_`` indexing."""
+    from slamnav.graph import covariance as cv
+    dims = {10: 6, 11: 3, 12: 6, 13: 3}
+    where = cv._offsets([10, 11, 12, 13], dims)
+    np.testing.assert_array_equal(cv._positions(where, [12, 10]), list(range(9, 15)) + list(range(6)))
+    S = np.random.default_rng(2).normal(size=(18, 18))
+    for keys in ([12, 10], [11, 12], [13], [10, 11, 12, 13]):
+        idx = cv._positions(where, keys)
+        got = cv._gather(S, idx)
+        np.testing.assert_array_equal(got, S[np.ix_(idx, idx)])
+        assert not np.shares_memory(got, S)
+    idx = cv._positions(where, [11, 12])
+    assert np.shares_memory(cv._gather(S, idx, copy=False), S)
