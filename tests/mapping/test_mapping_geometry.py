@@ -45,3 +45,33 @@ def test_thin_by_interval_per_landmark():
     keep = thin_by_interval(t, ids, 1.0)
     np.testing.assert_array_equal(keep, [True, True, False, False, True, True, True])
     assert thin_by_interval(t, ids, 0.0).all()
+
+
+def _thin_sequential(t, ids, min_interval_s):
+    """The rule sighting by sighting: per landmark in time order, keep one when it is at least
+    the interval after the last kept."""
+    keep = np.ones(t.size, bool)
+    last = {}
+    for i in np.lexsort((t, ids)):
+        j = int(ids[i])
+        if j in last and t[i] - last[j] < min_interval_s - 1e-9:
+            keep[i] = False
+        else:
+            last[j] = t[i]
+    return keep
+
+
+def test_thin_by_interval_equals_the_sequential_rule():
+    """On sightings at multiples of the sensor period, with repeated times and many landmarks, on
+    a small clock and on GPS seconds (~1.4e9 s, where ``t + interval`` and ``t_j - t_i`` round
+    either side of the interval): the vectorised chains keep exactly what the
+    sighting-by-sighting rule keeps."""
+    from slamnav.mapping.select import thin_by_interval
+    rng = np.random.default_rng(7)
+    for period, interval, t0 in [(0.1, 1.0, 1234.5), (0.05, 0.3, 1234.5), (1 / 30, 0.7, 0.0),
+                                 (0.2, 0.2, 0.0), (0.05, 0.3, 1.4e9), (0.1, 0.3, 1.4e9)]:
+        n = 5000
+        t = np.sort(rng.integers(0, 3000, n)) * period + t0
+        ids = rng.integers(0, 150, n)
+        np.testing.assert_array_equal(thin_by_interval(t, ids, interval),
+                                      _thin_sequential(t, ids, interval))
