@@ -98,6 +98,18 @@ class _SetMeasurements:
             sig = np.asarray(o.sigma, float)[idx]
             self.sigma = sig
             self.cov = sig[:, :, None] ** 2 * np.eye(sig.shape[1])
+            # one noise model per distinct pixel sigma pair, shared by its factors
+            self._sigmas, self._sigma_of = np.unique(sig.reshape(-1, sig.shape[-1]), axis=0,
+                                                     return_inverse=True)
+            self._models: dict[int, gtsam.noiseModel.Base] = {}
+
+    def pixel_model(self, row: int, est) -> gtsam.noiseModel.Base:
+        """The (robust, ``est``) diagonal noise model of pixel row ``row``: one gtsam object per
+        distinct sigma pair, shared by the factors that have it (noise models are immutable)."""
+        u = int(self._sigma_of.ravel()[row])
+        if u not in self._models:
+            self._models[u] = with_estimator(gtsam.noiseModel.Diagonal.Sigmas(self._sigmas[u]), est)
+        return self._models[u]
 
 
 class LandmarkBuilder:
@@ -163,7 +175,7 @@ class LandmarkBuilder:
             model = with_estimator(gaussian(cov), self._est)
             f = gtsam.BearingRangeFactor3D(X(k), L(j), m.u3[row], float(m.r[row]), model)
         else:
-            model = with_estimator(gtsam.noiseModel.Diagonal.Sigmas(m.sigma[row]), self._est)
+            model = m.pixel_model(row, self._est)
             f = gtsam.GenericProjectionFactorCal3_S2(np.asarray(o.values[i], float), model, X(k),
                                                      L(j), m.cal, False, False, m.bPs)
         self.records.append((float(o.t[i]), f, cov))

@@ -10,7 +10,9 @@ import pytest
 from graph_simkit import pos_error_m, simulate
 from slamnav import geo
 from slamnav.config import default_config
-from slamnav.graph.estimator import make_estimator
+from slamnav.graph.estimator import batch_landmarks, make_estimator
+from slamnav.graph.landmark_factors import LandmarkBuilder
+from slamnav.graph.problem import build_problem
 from slamnav.imu_presets import preset
 from slamnav.types import LandmarkObs
 
@@ -82,3 +84,24 @@ def test_bad_detections_are_down_weighted():
             w = r.diagnostics.series["landmark_kernel_weight"]
             assert np.median(w.values) > 0.5 and np.sort(w.values)[bad.size - 1] < 0.05
     assert rms["cauchy"] < 1.0 and rms["none"] > 2 * rms["cauchy"], rms
+
+
+def test_pixel_factors_carry_their_own_sigmas_through_shared_noise_models():
+    """Pixel factors share one noise model per distinct sigma pair: with two sigma levels in a
+    set, each factor's whitened error is its own residual over its own sigmas (Cauchy kernel
+    off, so the unwhitened/whitened ratio is the sigma), and only two models are made."""
+    log = _flight("pixel")
+    o = log.landmarks[0]
+    sigma = o.sigma.copy()
+    sigma[1::2] *= 3.0  # every other detection three times noisier
+    log2 = log.replace(landmarks=(LandmarkObs(o.sensor, o.t, o.landmark_id, o.values, sigma),))
+    cfg = _cfg(landmark_robust="none").graph
+    lmb = LandmarkBuilder(log2.landmarks, cfg)
+    prob = build_problem(log2.without_truth(), cfg, lmb.epochs())
+    init, facs = batch_landmarks(prob, lmb)
+    assert len(lmb.measurements(0)._models) == 2
+    by_factor = {id(f): sigma[i] for (_, _, _, i), f in zip(lmb.sightings, facs)}
+    for f in facs[:200]:
+        e = f.unwhitenedError(init)
+        w = f.whitenedError(init)
+        np.testing.assert_allclose(w, e / by_factor[id(f)], rtol=1e-12)
