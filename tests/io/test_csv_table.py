@@ -85,6 +85,7 @@ def test_threaded_slices_write_the_same_bytes_as_the_stream(tmp_path, monkeypatc
     cols = {"t": np.arange(9001) * 0.01, "x": rng.normal(size=9001), "n": np.arange(9001)}
     one = write_csv_table(tmp_path / "one.csv", "t,x,n", cols).read_bytes()
     monkeypatch.setattr(csv_table, "_ROWS_PER_THREAD", 1000)
+    monkeypatch.setattr(csv_table, "CHUNK_ROWS", 700)  # 13 chunks, more than threads + 1 in flight
     many = write_csv_table(tmp_path / "many.csv", "t,x,n", cols).read_bytes()
     assert many == one and one.count(b"\n") == 9002
 
@@ -105,7 +106,8 @@ def test_trajectory_streamed_in_chunks_is_the_whole_table(tmp_path, monkeypatch)
     cols, data = tc.trajectory_table(tr, 1e9)
     whole = write_csv_table(tmp_path / "whole.csv", ",".join(cols),
                             {c: data[:, j] for j, c in enumerate(cols)}).read_bytes()
-    monkeypatch.setattr(tc, "WRITE_CHUNK_ROWS", 64)  # 16 chunks, the last one short
+    from slamnav.io import csv_table
+    monkeypatch.setattr(csv_table, "CHUNK_ROWS", 64)  # 16 chunks, the last one short
     chunked = tc.write_trajectory_csv(tr, tmp_path / "chunked.csv", 1e9).read_bytes()
     assert chunked == whole and chunked.count(b"\n") == n + 1
     back = tc.read_trajectory_csv(tmp_path / "chunked.csv", 1e9)
