@@ -3,6 +3,7 @@
     .venv/bin/python scripts/bench_graph.py compare paper_uav [--seed 0] [--est ekf batch isam2]
     .venv/bin/python scripts/bench_graph.py speed [--duration 3600] [--gnss-hz 10] [--scenario NAME]
         (e.g. --scenario survey_grid --est isam2 fixed-lag: the online solvers with landmarks)
+        [--config A.toml B.toml]: each configuration in turn on the same log (before/after)
     .venv/bin/python scripts/bench_graph.py walk [--outage 20] [--count 3] [--est ekf batch isam2]
 
 ``compare`` simulates a scenario and prints, per estimator, wall time, 3D RMS position error and
@@ -22,11 +23,12 @@ import os
 import resource
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
 from slamnav import geo
-from slamnav.config import default_config
+from slamnav.config import default_config, load_config
 from slamnav.estimator import get_estimator
 from slamnav.progress import Progress
 from slamnav.resources import walk_manifest
@@ -38,6 +40,17 @@ def _errors(tr, truth):
     ok = np.abs(truth.t[idx] - tr.t) < 1e-6
     e = geo.lla_diff_to_ned(tr.lla[ok], truth.lla[idx[ok]])
     return tr.t[ok], np.linalg.norm(e, axis=1)
+
+
+def _nees3(tr, truth):
+    """Mean position NEES per degree of freedom against truth, from the output's north/east/
+    down sigmas (rows with sigmas; the NED cross-covariances are not in the trajectory)."""
+    if tr.pos_sigma_n is None:
+        return float("nan")
+    idx = np.clip(np.searchsorted(truth.t, tr.t), 0, truth.t.size - 1)
+    ok = (np.abs(truth.t[idx] - tr.t) < 1e-6) & np.isfinite(tr.pos_sigma_n).all(axis=1)
+    e = geo.lla_diff_to_ned(tr.lla[ok], truth.lla[idx[ok]])
+    return float(np.mean(np.sum((e / tr.pos_sigma_n[ok]) ** 2, axis=1)) / 3.0)
 
 
 def _outages(log):
@@ -141,7 +154,8 @@ def speed(a):
     outs = _outages(log)
     print(f"{a.scenario}: {log.duration_s:.0f} s, IMU {log.imu.rate_hz:.0f} Hz, {len(log.gnss)} fixes "
           f"({len(log.gnss) / log.duration_s:.1f} Hz)")
-    for name in a.est:
+    configs = [(Path(c).stem, load_config(c)) for c in a.config] or [("default", default_config())]
+    for name, (tag, cfg) in ((n, c) for n in a.est for c in configs):
         samples: list[float] = []
         stop = threading.Event()
 
@@ -153,12 +167,12 @@ def speed(a):
         th = threading.Thread(target=sample, daemon=True)
         th.start()
         t0, c0 = time.perf_counter(), _cpu_s()
-        r = get_estimator(name).run(log, default_config(), Progress())
+        r = get_estimator(name).run(log, cfg, Progress())
         wall, cpu = time.perf_counter() - t0, _cpu_s() - c0
         stop.set()
         th.join()
         lat = r.diagnostics.latencies_s
-        msg = (f"  {name:10s} wall {wall:7.1f} s  ({log.duration_s / wall:6.1f}x real time; CPU "
+        msg = (f"  {name:10s} [{tag}] wall {wall:7.1f} s  ({log.duration_s / wall:6.1f}x real time; CPU "
                f"{cpu:.1f} s, {log.duration_s / cpu:.1f}x)  load {os.getloadavg()[0]:.1f}")
         if lat is not None:
             msg += (f"  latency median {np.median(lat) * 1e3:.2f} ms p95 "
@@ -170,7 +184,8 @@ def speed(a):
         for label, tr in [("", r.trajectory)] + [(f"[{k}] ", v) for k, v in r.extra_trajectories.items()]:
             t, n = _errors(tr, log.truth)
             omax = ", ".join(f"{n[(t > o0) & (t < o1)].max():.2f}" for o0, o1 in outs)
-            msg += f"\n    {label}rms3d {np.sqrt(np.mean(n**2)):.3f} m, outage max [{omax}] m"
+            msg += (f"\n    {label}rms3d {np.sqrt(np.mean(n**2)):.3f} m, outage max [{omax}] m, "
+                    f"position NEES/3 {_nees3(tr, log.truth):.2f}")
         if r.diagnostics.counters.get("landmarks"):
             msg += (f"\n    landmarks {r.diagnostics.counters['landmarks']}, factors "
                     f"{r.diagnostics.counters['landmark_factors']}, sightings over the online cap "
@@ -239,6 +254,9 @@ def main() -> None:
                    help="racetrack length (default 3600 s); cuts a shipped scenario")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--est", nargs="+", default=["batch", "isam2", "fixed-lag"])
+    s.add_argument("--config", nargs="+", default=[],
+                   help="slamnav TOML files, each run in turn on the same log (default: the "
+                        "default configuration)")
     w = sub.add_parser("walk")
     w.add_argument("--manifest", default=MANIFEST)
     w.add_argument("--outage", type=float, default=20.0)

@@ -127,6 +127,11 @@ class GraphConfig:
     #: uses every landmark
     landmark_online_max_active: int = 20
     landmark_online_window_s: float = 5.0
+    #: isam2 with landmarks: QR for this long (s) from the start, then one rebuild with
+    #: CHOLESKY (docs/graph.md "Solvers": the start-up yaw-landmark mode against the bias
+    #: random walk, condition ~4e16, defeats Cholesky only until the yaw is observed). None:
+    #: ``incremental_factorization`` throughout
+    landmark_online_cholesky_after_s: float | None = None
     #: opt-in: widen the bias random walk where the IMU input changes by what the unmodelled
     #: scale factors and misalignments move the effective bias (docs/graph.md)
     unmodelled_imu_errors: bool = False
@@ -165,7 +170,8 @@ class GraphConfig:
                    "isam2_position_threshold_m", "isam2_velocity_threshold_mps",
                    "isam2_landmark_threshold_m", "isam2_wildfire_threshold",
                    "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps", "nhc_sigma_mps", "nhc_interval_s",
-                   "zero_rotation_sigma_dph", "landmark_online_window_s")
+                   "zero_rotation_sigma_dph", "landmark_online_window_s",
+                   "landmark_online_cholesky_after_s")
         if not (0.0 <= self.gnss_gate_prob < 1.0):
             c.fail("gnss_gate_prob", f"must be in [0, 1) (0 = no gate), got {self.gnss_gate_prob!r}")
         for key in ("online_covariance_interval_s", "landmark_min_interval_s",

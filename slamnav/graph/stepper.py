@@ -22,6 +22,7 @@ over keyframes built from the stream (:mod:`.live_problem`).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -118,6 +119,21 @@ class IncrementalStepper:
         self.skip_relinearization = False
         self.relinearizations_skipped = 0
         self._old_keys = gtsam.KeyList() if not keep_graph and self.kind == "isam2" else None
+        online_lm = landmarks is not None and self.kind == "isam2"
+        #: isam2 with landmarks: the flight time of the one QR -> CHOLESKY rebuild (None: none)
+        self._cholesky_at = (float(t0) + cfg.landmark_online_cholesky_after_s
+                             if online_lm and cfg.landmark_online_cholesky_after_s is not None
+                             else None)
+
+    def _switch_to_cholesky(self, t: float) -> None:
+        """The one QR -> CHOLESKY rebuild of an isam2 run with landmarks, once the start-up
+        yaw is observed (``landmark_online_cholesky_after_s``)."""
+        self._cholesky_at = None
+        if self.fac != "QR":
+            return
+        self.fac = "CHOLESKY"
+        self.book.events.append((t, f"{self.name}: QR start-up done; rebuilt with CHOLESKY"))
+        self.solver = self._rebuild(gtsam.NonlinearFactorGraph(), gtsam.Values(), {}, True)
 
     def step(self, kf: KeyframeInput, last: bool = False) -> KeyframeEstimate:
         """Add keyframe ``kf`` (``last``: the run's last keyframe, given a covariance)."""
@@ -130,9 +146,18 @@ class IncrementalStepper:
             if self.gate.admits(f):
                 g.add(f)
         vals, stamps, R, p = self._initial(kf, fix_used)
+        t_lm = time.perf_counter()
         if self.lmb is not None:
             self._landmarks(kf, g, vals, stamps, R, p)
+        t_lm = time.perf_counter() - t_lm
         est = self._solve(kf, g, vals, stamps, last)
+        if self._cholesky_at is not None and kf.t >= self._cholesky_at:
+            t_sw = time.perf_counter()
+            self._switch_to_cholesky(float(kf.t))
+            t_lm += time.perf_counter() - t_sw
+        if self.lmb is not None:  # the landmark factors and the one QR -> CHOLESKY rebuild
+            # are part of the keyframe's update
+            est = dataclasses.replace(est, latency_s=est.latency_s + t_lm)
         if not self.keep_graph:
             self.gate.forget()
         return est
