@@ -127,7 +127,7 @@ class GraphConfig:
     #: uses every landmark
     landmark_online_max_active: int = 20
     landmark_online_window_s: float = 5.0
-    #: isam2 with landmarks: QR for this long (s) from the start, then one rebuild with
+    #: online solvers with landmarks: QR for this long (s) from the start, then one rebuild with
     #: CHOLESKY (docs/graph.md "Solvers": the start-up yaw-landmark mode against the bias
     #: random walk, condition ~4e16, defeats Cholesky only until the yaw is observed). None:
     #: ``incremental_factorization`` throughout

@@ -119,21 +119,25 @@ class IncrementalStepper:
         self.skip_relinearization = False
         self.relinearizations_skipped = 0
         self._old_keys = gtsam.KeyList() if not keep_graph and self.kind == "isam2" else None
-        online_lm = landmarks is not None and self.kind == "isam2"
-        #: isam2 with landmarks: the flight time of the one QR -> CHOLESKY rebuild (None: none)
+        online_lm = landmarks is not None
+        #: with landmarks (isam2, fixed-lag): the flight time of the one QR -> CHOLESKY
+        #: rebuild (None: none)
         self._cholesky_at = (float(t0) + cfg.landmark_online_cholesky_after_s
                              if online_lm and cfg.landmark_online_cholesky_after_s is not None
                              else None)
 
     def _switch_to_cholesky(self, t: float) -> None:
-        """The one QR -> CHOLESKY rebuild of an isam2 run with landmarks, once the start-up
+        """The one QR -> CHOLESKY rebuild of an online run with landmarks, once the start-up
         yaw is observed (``landmark_online_cholesky_after_s``)."""
         self._cholesky_at = None
         if self.fac != "QR":
             return
         self.fac = "CHOLESKY"
         self.book.events.append((t, f"{self.name}: QR start-up done; rebuilt with CHOLESKY"))
-        self.solver = self._rebuild(gtsam.NonlinearFactorGraph(), gtsam.Values(), {}, True)
+        est = self.solver.estimate() if self.kind == "fixed-lag" else None
+        # fixed-lag: the window's landmarks keep their last-sighting stamps
+        stamps = {} if est is None else {k: t for k, t in self._lm_stamp.items() if est.exists(k)}
+        self.solver = self._rebuild(gtsam.NonlinearFactorGraph(), gtsam.Values(), stamps, True)
 
     def step(self, kf: KeyframeInput, last: bool = False) -> KeyframeEstimate:
         """Add keyframe ``kf`` (``last``: the run's last keyframe, given a covariance)."""

@@ -1,4 +1,4 @@
-"""isam2 with landmarks: QR through the start-up, then one rebuild with CHOLESKY
+"""Online solvers (isam2, fixed-lag) with landmarks: QR through the start-up, then one rebuild with CHOLESKY
 (``landmark_online_cholesky_after_s``, docs/graph.md "Solvers").
 
 At the first keyframes the landmarks placed from the start-up attitude (tilt and yaw priors of
@@ -43,16 +43,18 @@ def test_cholesky_from_the_start_is_indeterminant_at_the_first_keyframes(log):
     assert t_first - log.imu.t[0] < 1.0, t_first
 
 
-def test_cholesky_after_the_qr_start_up_holds_and_matches_qr_accuracy(log):
-    qr = make_estimator("isam2").run(log, default_config(), None)
-    ch = make_estimator("isam2").run(log, _cfg(landmark_online_cholesky_after_s=5.0), None)
+@pytest.mark.parametrize("name", ["isam2", "fixed-lag"])
+def test_cholesky_after_the_qr_start_up_holds_and_matches_qr_accuracy(log, name):
+    qr = make_estimator(name).run(log, default_config(), None)
+    ch = make_estimator(name).run(log, _cfg(landmark_online_cholesky_after_s=5.0), None)
     c, v = ch.diagnostics.counters, ch.diagnostics.values
     assert c["solver_fallbacks"] == 0 and v["factorization"] == "CHOLESKY"
     t_sw = [t for t, e in ch.diagnostics.events if "rebuilt with CHOLESKY" in e]
     assert len(t_sw) == 1 and 5.0 <= t_sw[0] - log.imu.t[0] < 5.5
     # the same least-squares problem: the causal error against the truth is QR's
     assert _rms(ch, log) == pytest.approx(_rms(qr, log), rel=0.1)
-    assert ch.landmark_map is not None and len(ch.landmark_map) == len(qr.landmark_map)
+    if name == "isam2":
+        assert ch.landmark_map is not None and len(ch.landmark_map) == len(qr.landmark_map)
 
 
 def test_the_switch_time_must_be_positive():
