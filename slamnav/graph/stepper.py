@@ -12,7 +12,9 @@ its GNSS fix) in named steps:
 3. :meth:`~IncrementalStepper._landmarks`: the landmark factors and new landmarks of the
    keyframe (fixed-lag: only those its window can still fix);
 4. :meth:`~IncrementalStepper._solve`: the solver update and the causal estimate, with the
-   rebuild on gtsam's IndeterminantLinearSystem (other factorization, ``solver_fallbacks``).
+   rebuild on gtsam's IndeterminantLinearSystem (other factorization, ``solver_fallbacks``);
+5. with landmarks and ``landmark_online_cholesky_after_s``: once, the QR start-up's solver
+   rebuilt with CHOLESKY (:meth:`~IncrementalStepper._switch_to_cholesky`).
 
 It returns the causal estimate (:class:`KeyframeEstimate`). The offline run
 (:class:`slamnav.graph.incremental.IncrementalEstimator`) drives it over a whole
