@@ -123,8 +123,9 @@ class GraphConfig:
     #: landmark being active while observed within the last ``landmark_online_window_s``; the
     #: landmarks in view form one dense separator of the incremental Bayes tree, so an update
     #: costs ~(3 x active)^3 (survey_grid: ~270 active, ~2 s per update; 40: 0.8x real time,
-    #: 20: 2.5x, in CPU seconds, docs/graph.md). 0 = no cap. Batch
-    #: uses every landmark
+    #: 20: 2.5x, in CPU seconds, docs/graph.md). 0 = no cap: with
+    #: ``landmark_online_cholesky_after_s`` = 5, isam2 runs the whole survey_grid uncapped in
+    #: fewer CPU seconds than capped with QR (docs/graph.md "Measured"). Batch uses every landmark
     landmark_online_max_active: int = 20
     landmark_online_window_s: float = 5.0
     #: online solvers with landmarks: QR for this long (s) from the start, then one rebuild with
