@@ -164,9 +164,15 @@ def marginals(graph, values, first: str, report: SolveReport, groups=None):
 
 
 def covariance_groups(cov_idx: np.ndarray, extra_keys=()) -> list[tuple[int, ...]]:
-    """The key groups the outputs read: [x, v, b] at each covariance keyframe, then each of
-    ``extra_keys`` (landmarks, the latency variable) on its own."""
-    return [(X(int(k)), V(int(k)), B(int(k))) for k in cov_idx] + [(int(k),) for k in extra_keys]
+    """The key groups the outputs read: [x, v] and b at each covariance keyframe, then each of
+    ``extra_keys`` (landmarks, the latency variable) on its own. The outputs read no pose-bias
+    cross-covariance, and with the estimated IMU calibration the last keyframe's bias shares no
+    factor (hence maybe no clique) with its pose: a joint [x, v, b] group there would need
+    another elimination of the whole graph (docs/graph.md)."""
+    out: list[tuple[int, ...]] = []
+    for k in cov_idx:
+        out += [(X(int(k)), V(int(k))), (B(int(k)),)]
+    return out + [(int(k),) for k in extra_keys]
 
 
 def covariance_indices(kf_t: np.ndarray, interval_s: float) -> np.ndarray:
@@ -208,12 +214,12 @@ def extract_states(values: gtsam.Values, kf_t: np.ndarray, marg=None, cov_idx=No
         ok = np.ones(cov_idx.size, bool)
         switched = False
         for i, k in enumerate(cov_idx):
-            kv = gtsam.KeyVector([X(int(k)), V(int(k)), B(int(k))])
+            kv = gtsam.KeyVector([X(int(k)), V(int(k))])
             for _ in range(2):
                 try:
-                    if joint:  # one query: [x, v, b] (15x15), as cheap as [x, v] plus b
-                        c = marg.jointMarginalCovariance(kv).fullMatrix()
-                        cxv[i], cb[i] = c[:9, :9], c[9:, 9:]
+                    if joint:  # [x, v] jointly and b (the groups of covariance_groups)
+                        cxv[i] = marg.jointMarginalCovariance(kv).fullMatrix()
+                        cb[i] = marg.marginalCovariance(B(int(k)))
                     else:
                         cxv[i] = 0.0
                         cxv[i, :6, :6] = marg.marginalCovariance(X(int(k)))

@@ -18,6 +18,7 @@ are returned.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,6 +27,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..ins._blas import linalg_extension
+
+log_ = logging.getLogger(__name__)
 
 #: LAPACK (``dtrtri``) without the import of the whole scipy.linalg package (0.3-0.7 s): the
 #: compiled module ``scipy.linalg.lapack`` re-exports
@@ -267,9 +270,10 @@ class SelectedMarginals:
         groups = [tuple(int(k) for k in g) for g in groups]
         covs = selected_covariances(graph, values, groups, factorization)
         missing = [i for i, c in enumerate(covs) if c is None]
-        if missing:  # keys of a group in no common clique (e.g. the last keyframe's effective
-            # bias of the IMU calibration, linked to its pose only through the slow bias):
-            # gtsam's exact joint query, one elimination each -- rare, so affordable
+        if missing:  # keys of a group in no common clique (the GNSS latency segments' joint
+            # group; the outputs' groups, batch.covariance_groups, always have one): gtsam's
+            # exact joint query, one more elimination of the whole graph
+            log_.info("%d covariance group(s) in no common clique: gtsam.Marginals", len(missing))
             ref = gtsam_marginals(graph, values, factorization)
             for i in missing:
                 covs[i] = ref.jointMarginalCovariance(gtsam.KeyVector(list(groups[i]))).fullMatrix()

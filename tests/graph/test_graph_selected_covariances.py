@@ -1,6 +1,10 @@
 """Covariances of selected variables in one top-down pass over the Bayes tree
 (slamnav/graph/covariance.py) against gtsam's own ``Marginals`` queries on a landmark graph
-(dense separators, thousands of cliques) and on a plain trajectory graph; Cholesky and QR."""
+(dense separators, thousands of cliques), on a plain trajectory graph and on one with the
+estimated IMU scale factors / misalignments (whose last bias shares no factor with its pose);
+Cholesky and QR."""
+
+import dataclasses
 
 import gtsam
 import numpy as np
@@ -10,7 +14,7 @@ from graph_simkit import simulate
 from slamnav.config import default_config
 from slamnav.graph import batch as bt
 from slamnav.graph.batch_outliers import without_fixes
-from slamnav.graph.covariance import SelectedMarginals
+from slamnav.graph.covariance import SelectedMarginals, selected_covariances
 from slamnav.graph.estimator import batch_landmarks
 from slamnav.graph.keys import B, V, X
 from slamnav.graph.landmark_factors import LandmarkBuilder, landmark_epochs
@@ -18,11 +22,11 @@ from slamnav.graph.problem import build_problem
 from slamnav.imu_presets import preset
 
 
-def _solved(landmarks):
+def _solved(landmarks, calibration=False):
     log = simulate(duration=25.0, rate=100.0, gnss_rate=5.0, add_noise=True,
                    noise=preset("consumer-mems"), rng=np.random.default_rng(5),
                    outages=[(8.0, 20.0)], landmarks=landmarks).without_truth()
-    cfg = default_config().graph
+    cfg = dataclasses.replace(default_config().graph, estimate_imu_scale_misalignment=calibration)
     lmb = LandmarkBuilder(log.landmarks, cfg) if landmarks else None
     prob = build_problem(log, cfg, landmark_epochs(log, cfg) if lmb else None)
     init, lm_facs = batch_landmarks(prob, lmb)
@@ -31,9 +35,10 @@ def _solved(landmarks):
     return prob, lmb, graph, res
 
 
-@pytest.fixture(scope="module", params=[None, "range_bearing"])
+@pytest.fixture(scope="module", params=[(None, False), ("range_bearing", False), (None, True)],
+                ids=["plain", "landmarks", "calibration"])
 def solved(request):
-    return _solved(request.param)
+    return _solved(*request.param)
 
 
 @pytest.mark.parametrize("factorization", ["CHOLESKY", "QR"])
@@ -43,15 +48,21 @@ def test_blocks_equal_gtsam_marginals(solved, factorization):
     lm_keys = lmb.landmark_keys(res) if lmb is not None else []
     if lmb is not None:
         assert len(lm_keys) >= 5
-    sel = SelectedMarginals(graph, res, bt.covariance_groups(idx, lm_keys), factorization)
+    groups = bt.covariance_groups(idx, lm_keys)
+    # every group the outputs read lies in one clique: no fallback elimination by gtsam
+    assert all(c is not None for c in selected_covariances(graph, res, groups, factorization))
+    sel = SelectedMarginals(graph, res, groups, factorization)
     ref = gtsam.Marginals(graph, res)
     for k in idx:
         k = int(k)
-        want = ref.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k), B(k)])).fullMatrix()
-        got = sel.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k), B(k)])).fullMatrix()
+        want = ref.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k)])).fullMatrix()
+        got = sel.jointMarginalCovariance(gtsam.KeyVector([X(k), V(k)])).fullMatrix()
         # atol 1e-10 of the largest entry: a near-zero cross term (-8.3e-9 of a 8e-3 block)
         # differs by 2.4e-14 between the two eliminations at LM's solution (float64 round-off)
         np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-10 * np.abs(want).max())
+        want_b = ref.marginalCovariance(B(k))
+        np.testing.assert_allclose(sel.marginalCovariance(B(k)), want_b, rtol=1e-6,
+                                   atol=1e-10 * np.abs(want_b).max())
         # a sub-group of a computed group, in another key order
         np.testing.assert_allclose(sel.jointMarginalCovariance([V(k), X(k)]).fullMatrix(),
                                    ref.jointMarginalCovariance(gtsam.KeyVector([V(k), X(k)])).fullMatrix(),
