@@ -31,6 +31,7 @@ FEATURES: dict[str, tuple[str, dict]] = {
     "product": ("product configuration", {}),
     "earth_rotation": ("no Earth rotation in the preintegration", {"earth_rotation": False}),
     "gnss_velocity": ("no GNSS velocity factors", {"use_gnss_velocity": False}),
+    "velocity_gate": ("no gate of the GNSS velocity factors", {"gnss_velocity_gate_prob": 0.0}),
     "robust_kernel": ("no robust kernel (GNSS)", {"gnss_robust": "none"}),
     "standstills": ("no standstill factors", {"standstill_factors": False}),
     "nhc": ("no non-holonomic constraint (KITTI's car)", {"nhc": False}),

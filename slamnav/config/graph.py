@@ -38,6 +38,14 @@ class GraphConfig:
     gnss_gate_max_reject_s: float = 2.0
     #: use the GNSS velocity where a fix has it
     use_gnss_velocity: bool = True
+    #: the GNSS velocity factors' own gate (batch; docs/graph.md): after each solve, a velocity
+    #: factor whose residual at the solution exceeds this chi-square probability (3 dof, against
+    #: the fix's velocity covariance plus the floor below) is taken out, its position factor kept
+    #: (counted in ``gnss_velocity_outliers``); 0 = no gate, the default: on the real walk log
+    #: the gate at 0.9999 made the outages worse (withheld h RMSE 0.346 -> 0.364 m)
+    gnss_velocity_gate_prob: float = 0.0
+    #: model-mismatch allowance of that gate, m/s (1-sigma per axis)
+    gnss_velocity_gate_floor_mps: float = 0.0
     #: use landmark observations when the log has them
     use_landmarks: bool = True
     #: robust kernel on landmark factors: "none" | "huber" | "cauchy"
@@ -154,7 +162,7 @@ class GraphConfig:
         c.one_of("incremental_factorization", FACTORIZATIONS)
         c.one_of("fixed_lag_kind", FIXED_LAG_KINDS)
         c.nonnegative("prior_accel_bias_sigma", "prior_gyro_bias_sigma", "gnss_gate_max_reject_s",
-                      "gnss_gate_floor_m")
+                      "gnss_gate_floor_m", "gnss_velocity_gate_floor_mps")
         c.finite("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad")
         legacy_none(self, negative=("unmodelled_gyro_misalign_mrad", "unmodelled_accel_misalign_mrad"),
                     zero=("prior_accel_bias_sigma", "prior_gyro_bias_sigma"))
@@ -166,8 +174,9 @@ class GraphConfig:
                    "isam2_landmark_threshold_m", "isam2_wildfire_threshold",
                    "isam2_bias_threshold_sigmas", "zero_velocity_sigma_mps", "nhc_sigma_mps", "nhc_interval_s",
                    "zero_rotation_sigma_dph", "landmark_online_window_s")
-        if not (0.0 <= self.gnss_gate_prob < 1.0):
-            c.fail("gnss_gate_prob", f"must be in [0, 1) (0 = no gate), got {self.gnss_gate_prob!r}")
+        for key in ("gnss_gate_prob", "gnss_velocity_gate_prob"):
+            if not (0.0 <= getattr(self, key) < 1.0):
+                c.fail(key, f"must be in [0, 1) (0 = no gate), got {getattr(self, key)!r}")
         for key in ("online_covariance_interval_s", "landmark_min_interval_s",
                     "landmark_covariance_interval_s", "covariance_interval_s"):
             if not getattr(self, key) >= 0:

@@ -22,7 +22,7 @@ from ..memory import release_freed_memory
 from ..progress import Progress
 from ..types import FlightLog
 from . import aircraft_gate as air_gate, batch as bt
-from .batch_outliers import outlier_fixes, too_many_outliers, without_fixes
+from .batch_outliers import outlier_fixes, too_many_outliers, velocity_outliers, without_fixes
 from .diagnostics import downweighted, gnss_series, outlier_series
 from .latency import (MAX_PASSES, RETAG_S, fix_latency, latency_keys, latency_profile,
                       latency_report, needs_retag, retag, step_times)
@@ -60,63 +60,87 @@ def batch_landmarks(prob, lmb: LandmarkBuilder | None) -> tuple[gtsam.Values, li
     return init, lm_facs
 
 
-def _remove_outliers(prob, lm_facs, graph, res, cfg, rep, outliers0=frozenset(), air0=None,
+@dataclass(frozen=True)
+class _Rejected:
+    """What the batch's gates took out: the keyframes whose fix went out (position and velocity
+    factors), those whose velocity factor alone went out, the rejected aircraft samples."""
+
+    fixes: frozenset = frozenset()
+    velocities: frozenset = frozenset()
+    air: tuple = ()  #: the items of the aircraft gate's dict
+
+    def graph(self, prob, lm_facs) -> gtsam.NonlinearFactorGraph:
+        return without_fixes(prob.factors + [lm_facs], prob.gnss_records, set(self.fixes),
+                             air_gate.replacements(prob.aircraft_records, dict(self.air)),
+                             self.velocities)
+
+
+def _tested(prob, res, cfg, test_gnss: bool) -> _Rejected:
+    """Every fix, velocity and aircraft-sensor sample tested at the solution ``res``."""
+    if not test_gnss:
+        return _Rejected(air=tuple(air_gate.rejected(prob.aircraft_records, res,
+                                                     prob.aircraft_gate_probability).items()))
+    return _Rejected(frozenset(outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg)),
+                     frozenset(velocity_outliers(prob.gnss_records, res, cfg)),
+                     tuple(air_gate.rejected(prob.aircraft_records, res,
+                                             prob.aircraft_gate_probability).items()))
+
+
+def _same(a: _Rejected, b: _Rejected) -> bool:
+    return (a.fixes == b.fixes and a.velocities == b.velocities
+            and air_gate.same(dict(a.air), dict(b.air)))
+
+
+def _remove_outliers(prob, lm_facs, graph, res, cfg, rep, rej0: _Rejected = _Rejected(),
                      test_gnss: bool = True):
-    """``(solution, graph, outlier keyframes, rejected aircraft samples, skipped)`` after the
-    passes of modules batch_outliers and aircraft_gate: test every fix and aircraft-sensor
-    sample at the solution, re-solve without the failing ones, until both sets are stable
-    (``graph`` / ``res``: without ``outliers0`` / ``air0`` already; ``test_gnss`` False: the
-    fixes are not tested). A final GNSS set above the plausible share of outliers is a log whose
-    sigmas are wrong, not a fault: then the fixes stay (robust kernel only) with a warning, and
-    ``skipped`` is True."""
-    res0, graph0 = res, graph
-    outliers: set[int] = set(outliers0)
-    air: dict = dict(air0 or {})
-    recs, p_air = prob.aircraft_records, prob.aircraft_gate_probability
+    """``(solution, graph, rejected, skipped)`` after the passes of modules batch_outliers and
+    aircraft_gate: test every fix, GNSS velocity and aircraft-sensor sample at the solution,
+    re-solve without the failing ones, until the sets are stable (``graph`` / ``res``: without
+    ``rej0`` already; ``test_gnss`` False: the GNSS factors are not tested, ``rej0``'s stay). A
+    final set of fixes above the plausible share of outliers is a log whose sigmas are wrong,
+    not a fault: then the fixes stay (robust kernel only) with a warning, and ``skipped`` is
+    True."""
+    res0, graph0, rej = res, graph, rej0
     for _ in range(_OUTLIER_PASSES):
-        found = outlier_fixes(prob.gnss_records, res, prob.lever_arm_b, cfg) if test_gnss else set()
-        found_air = air_gate.rejected(recs, res, p_air)
-        if found == outliers and air_gate.same(found_air, air):
+        found = _tested(prob, res, cfg, test_gnss)
+        if not test_gnss:
+            found = dataclasses.replace(found, fixes=rej0.fixes, velocities=rej0.velocities)
+        if _same(found, rej):
             break
-        outliers, air = found, found_air
-        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers,
-                              air_gate.replacements(recs, air))
+        rej = found
+        graph = rej.graph(prob, lm_facs)
         res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
-    too_many = too_many_outliers(outliers, prob.gnss_records)
+    too_many = too_many_outliers(set(rej.fixes), prob.gnss_records)
     if too_many:
         log_.warning("%s", too_many)
         prob.warnings.append(too_many)
-        if not air:
-            return res0, graph0, set(), air, True
-        graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, set(),
-                              air_gate.replacements(recs, air))
+        rej = dataclasses.replace(rej, fixes=frozenset())
+        if not rej.air and not rej.velocities:
+            return res0, graph0, rej, True
+        graph = rej.graph(prob, lm_facs)
         res = bt.optimize(graph, res, cfg.factorization, cfg.lm_max_iterations, rep, check=False)
-        outliers = set()
-    return res, graph, outliers, air, bool(too_many)
+    return res, graph, rej, bool(too_many)
 
 
 def _solve(prob, lmb, init, lm_facs, cfg, rep, task):
-    """LM and the outlier passes: ``(solution, graph, outliers, rejected aircraft samples)``.
-    With landmarks, the navigation graph and its outlier passes first, then the whole graph
-    without those outliers from that solution, the landmarks placed from it
-    (:mod:`.landmark_initial`), and the passes again at the whole solution (usually nothing
-    changes there: no re-solve)."""
+    """LM and the outlier passes: ``(solution, graph, rejected)``. With landmarks, the
+    navigation graph and its outlier passes first, then the whole graph without those outliers
+    from that solution, the landmarks placed from it (:mod:`.landmark_initial`), and the passes
+    again at the whole solution (usually nothing changes there: no re-solve)."""
     if not lm_facs:
         graph = without_fixes(prob.factors, prob.gnss_records, set())
         res = bt.optimize(graph, init, cfg.factorization, cfg.lm_max_iterations, rep, task)
-        return _remove_outliers(prob, [], graph, res, cfg, rep)[:4]
+        return _remove_outliers(prob, [], graph, res, cfg, rep)[:3]
     nav = without_fixes(prob.factors, prob.gnss_records, set())
     nav_init = gtsam.Values(init)  # the navigation variables of ``init``
     for key in lmb.initialized.values():
         nav_init.erase(key)
     res = bt.optimize(nav, nav_init, cfg.factorization, cfg.lm_max_iterations, rep)
-    res, _, outliers, air, skipped = _remove_outliers(prob, [], nav, res, cfg, rep)
-    graph = without_fixes(prob.factors + [lm_facs], prob.gnss_records, outliers,
-                          air_gate.replacements(prob.aircraft_records, air))
+    res, _, rej, skipped = _remove_outliers(prob, [], nav, res, cfg, rep)
+    graph = rej.graph(prob, lm_facs)
     res = bt.optimize(graph, landmark_values(lmb, res, init), cfg.factorization,
                       cfg.lm_max_iterations, rep, task)
-    return _remove_outliers(prob, lm_facs, graph, res, cfg, rep, outliers, air,
-                            test_gnss=not skipped)[:4]
+    return _remove_outliers(prob, lm_facs, graph, res, cfg, rep, rej, test_gnss=not skipped)[:3]
 
 
 @dataclass
@@ -146,7 +170,8 @@ class BatchEstimator:
         t_build = time.perf_counter() - wall0
         rep = bt.SolveReport()
         with progress.task("graph: Levenberg-Marquardt", total=cfg.lm_max_iterations) as task:
-            res, graph, outliers, air = _solve(prob, lmb, init, lm_facs, cfg, rep, task)
+            res, graph, rej = _solve(prob, lmb, init, lm_facs, cfg, rep, task)
+        outliers, air = set(rej.fixes), dict(rej.air)
         release_freed_memory()  # LM's linear systems and trees: before the marginals' own
         t_solve = time.perf_counter() - wall0 - t_build
         with progress.task("graph: marginals", total=None, unit="kf") as task:  # spinner
@@ -181,7 +206,8 @@ class BatchEstimator:
                                                     np.column_stack([prof.tau, prof.sigma]),
                                                     ("latency", "sigma"), "s")
         traj = to_trajectory(prob.frame, states, prob.seg, log.imu, label="batch")
-        used = {id(r.factor) for r in prob.gnss_records if r.k not in outliers}
+        used = {id(r.factor) for r in prob.gnss_records
+                if r.k not in outliers and not (r.kind == "vel" and r.k in rej.velocities)}
         series = gnss_series(prob.gnss_records, states, prob.kf_t, prob.lever_arm_b, cfg,
                              lambda f: id(f) in used)
         series.update(outlier_series(prob, outliers))
@@ -189,7 +215,7 @@ class BatchEstimator:
         if lmb is not None:
             series.update(lmb.residual_series(res))
         counters = dict(prob.counters, solver_fallbacks=rep.fallbacks, lm_iterations=rep.iterations,
-                        gnss_outliers=len(outliers),
+                        gnss_outliers=len(outliers), gnss_velocity_outliers=len(rej.velocities),
                         **air_gate.counts(prob.aircraft_records, air),
                         gnss_downweighted=downweighted(series),
                         **(lmb.counters if lmb is not None else {}))
