@@ -10,6 +10,13 @@ example 0.809 m: docs/graph.md).
 
     .venv/bin/python scripts/kitti_gtsam.py [--estimator batch|isam2|fixed-lag] [--skip 10]
         [--selection example|offset1] [--no-reference] [--no-plain] [--graph KEY=VALUE ...]
+
+The case is read from the files ``slamnav run`` reads (the manifest, the given fixes, the config:
+``slamnav/eval/kitti_example.py write_example_files``), so the CLI gives the same figure:
+
+    .venv/bin/python scripts/kitti_gtsam.py --cli-case DIR      # writes them, prints the commands
+    .venv/bin/python -m slamnav run DIR/kitti_example.toml --estimator batch --config DIR/car.toml --out DIR/run_car
+    .venv/bin/python scripts/kitti_gtsam.py --cli-case DIR --score-run DIR/run_car
 """
 
 from __future__ import annotations
@@ -17,11 +24,31 @@ from __future__ import annotations
 import argparse
 import time
 import tomllib
+from pathlib import Path
 
-from slamnav.eval.kitti_example import SELECTIONS, KittiCase, example_config, held_out_rms, load_case
+from slamnav.eval.kitti_example import (SELECTIONS, KittiCase, example_config, held_out_rms,
+                                        load_case, score_run, write_example_config,
+                                        write_example_files)
 from slamnav.graph.estimator import make_estimator
 from slamnav.graph.kitti_reference import example_data_files, run_reference
 from slamnav.progress import Progress
+
+
+def cli_case(out_dir: Path, skip: int, selection: str, overrides: dict | None,
+             runs: list[Path]) -> None:
+    """Write the case and both configurations for ``slamnav run`` into ``out_dir`` and print the
+    commands; score the finished ``runs`` (their trajectory.csv, and trajectory_smoothed.csv
+    where there is one) on the held-out fixes."""
+    f = write_example_files(out_dir, *example_data_files(), skip, selection)
+    for car in (True, False):
+        name = "car" if car else "plain"
+        cfg = write_example_config(out_dir / f"{name}.toml", overrides, car)
+        print(f"{name}: python -m slamnav run {f.manifest} --estimator batch --config {cfg} "
+              f"--out {out_dir / ('run_' + name)}")
+    for run in runs:
+        for csv in sorted(p.name for p in run.glob("trajectory*.csv")):
+            rms, n = score_run(run, f, csv)
+            print(f"{run / csv}: 3D RMS vs {n} held-out fixes = {rms:.3f} m")
 
 
 def load(skip: int = 10, selection: str = "example") -> KittiCase:
@@ -54,9 +81,16 @@ def main() -> None:
                     help="do not run the plain configuration (without the car's constraint)")
     ap.add_argument("--graph", nargs="*", default=[], metavar="KEY=VALUE",
                     help="override [graph] config fields (values parsed as TOML)")
+    ap.add_argument("--cli-case", type=Path, metavar="DIR",
+                    help="write the case's files for slamnav run into DIR (no estimator runs here)")
+    ap.add_argument("--score-run", type=Path, nargs="*", default=[], metavar="RUN_DIR",
+                    help="with --cli-case: score these finished slamnav runs")
     a = ap.parse_args()
-    case = load(a.skip, a.selection)
     overrides = tomllib.loads("\n".join(a.graph)) if a.graph else None
+    if a.cli_case is not None:
+        cli_case(a.cli_case, a.skip, a.selection, overrides, a.score_run)
+        return
+    case = load(a.skip, a.selection)
     for car in (True,) if a.no_plain else (True, False):
         score(case, a.estimator, example_config(overrides=overrides, car=car), "car" if car else "plain")
     if a.selection == "example" and not a.no_reference:

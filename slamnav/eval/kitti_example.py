@@ -15,15 +15,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .. import geo
 from ..config import SlamnavConfig
-from ..frames import R_body_from_axes
-from ..io.readers.kitti import read_kitti_gnss, read_kitti_imu
-from ..types import FlightLog, FlightMeta, GnssFixes, ImuNoiseSpec, ImuSamples, VehicleSpec
+from ..configtools import dumps_toml, read_text
+from ..errors import LogFormatError
+from ..imu_presets import NOISE_KEYS, OPTIONAL_KEYS
+from ..io.atomic import write_text_atomic
+from ..io.manifest import load_manifest
+from ..io.readers.kitti import DEFAULT_SIGMA_M, SIGMA_HEADER, read_kitti_gnss
+from ..io.readers.text import iter_data_lines
+from ..io.trajectory_csv import read_trajectory_csv
+from ..types import FlightLog, ImuNoiseSpec
 
 START_SIGMA_M = 1.0  #: the example's start-up position prior at fix 1 (precision 1)
 SELECTIONS = ("example", "offset1")
@@ -44,6 +51,16 @@ class KittiCase:
     lla_held: np.ndarray  #: held-out fixes (rad, rad, m)
     rows_held: np.ndarray  #: their row indices in the GPS file
     t_ref_file: float  #: the files' time of the log's t = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class ExampleFiles:
+    """The example's case as the files ``slamnav run`` reads (:func:`write_example_files`)."""
+
+    manifest: Path  #: the KITTI manifest: the wheel's IMU file, the given fixes, the noise
+    gps_given: Path  #: the given fixes (KITTI GPS layout with a per-fix sigma column)
+    gps_held_out: Path  #: the held-out fixes (KITTI GPS layout), for :func:`score_run`
+    rows_held: np.ndarray  #: their row indices in the wheel's GPS file
 
 
 def used_rows(n_rows: int, skip: int, selection: str) -> np.ndarray:
@@ -77,31 +94,75 @@ def imu_noise(n_gps_steps: int, imu_period_s: float) -> ImuNoiseSpec:
 EXAMPLE_IMU_PERIOD_S = 0.0100395199348279
 
 
-def load_case(imu_path: str | Path, gps_path: str | Path, skip: int = 10,
-              selection: str = "example") -> KittiCase:
-    """The example's case: the log starts at GPS row 1 (row 0 is garbage), with the IMU samples
-    from the one stamped there (the reader's stamps); the used fixes as :func:`used_rows`. The
-    log is a car's (``[vehicle] kind = "car"``, the OXTS unit in the car's axes, as the KITTI
-    manifest of :mod:`slamnav.eval.real_data` says): the graph adds the non-holonomic
-    constraint only when its configuration asks for it (:data:`CAR_GRAPH`)."""
-    imu, gps = read_kitti_imu(imu_path), read_kitti_gnss(gps_path)
-    t_imu_file = imu.t0_s + imu.t
-    t_gps_file = gps.t0_s + gps.t
-    t_ref = float(t_gps_file[1])
-    k0 = int(np.searchsorted(t_imu_file, t_ref - 1e-9))
-    R = R_body_from_axes(imu.axes)
-    samples = ImuSamples(t_imu_file[k0:] - t_ref, imu.gyro[k0:] @ R.T, imu.accel[k0:] @ R.T)
-    t_gps = t_gps_file - t_ref
-    used = used_rows(len(gps), skip, selection)
+def _gps_rows(gps_path: Path) -> tuple[str, list[str]]:
+    """The header and the data rows (text, in the reader's row order) of a KITTI GPS file."""
+    lines = read_text(gps_path).splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip())
+    rows = [s for _n, s in iter_data_lines(lines[start + 1:])]
+    if len(rows) != len(read_kitti_gnss(gps_path)):
+        raise LogFormatError("rows out of time order: not the wheel's file", path=gps_path)
+    return lines[start].strip(), rows
+
+
+def _example_manifest(imu_path: Path, gps_given: Path, n_gps_rows: int) -> dict:
+    """The manifest (as a dict) of the example's case: the IMU noise of :func:`imu_noise` in the
+    manifest's units, no GNSS velocity, a car (``[vehicle]``; its constraint only with
+    :data:`CAR_GRAPH`)."""
+    b = imu_noise(n_gps_rows - 1, EXAMPLE_IMU_PERIOD_S).to_boundary_units()
+    noise = {k: b[k] for k in NOISE_KEYS if k not in OPTIONAL_KEYS}
+    return {"name": "kitti-gtsam-example",
+            "imu": {"path": str(Path(imu_path).resolve()), "format": "kitti-gtsam", "noise": noise},
+            "gnss": {"path": gps_given.name, "format": "kitti-gtsam", "use_velocity": False},
+            "vehicle": {"kind": "car"}}
+
+
+def write_example_files(out_dir: str | Path, imu_path: str | Path, gps_path: str | Path,
+                        skip: int = 10, selection: str = "example") -> ExampleFiles:
+    """Write the example's case into ``out_dir`` for ``slamnav run``: the given fixes of
+    :func:`used_rows` (row 1 with the 1 m of :data:`START_SIGMA_M`, the others with the file's
+    sigma) as a KITTI GPS file with a sigma column, the held-out ones (from row 1 on) as a
+    plain one, and the manifest ``kitti_example.toml`` naming the wheel's IMU file."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    header, rows = _gps_rows(Path(gps_path))
+    used = used_rows(len(rows), skip, selection)
     held = ~used
     held[0] = False
-    rows = np.flatnonzero(used)
-    sig = np.where(rows == 1, START_SIGMA_M, gps.pos_sigma_n[used, 0])
-    fixes = GnssFixes(t=t_gps[used], lla=gps.lla[used], pos_sigma_n=np.repeat(sig[:, None], 3, 1))
-    meta = FlightMeta(name="kitti-gtsam", imu_noise=imu_noise(len(gps) - 1, EXAMPLE_IMU_PERIOD_S),
-                      R_body_imu=R, time_system="sim", extra=VehicleSpec("car").to_extra())
-    return KittiCase(FlightLog(meta=meta, imu=samples, gnss=fixes), t_gps[held], gps.lla[held],
-                     np.flatnonzero(held), t_ref)
+    given = [f"{rows[i]},{START_SIGMA_M if i == 1 else DEFAULT_SIGMA_M!r}" for i in np.flatnonzero(used)]
+    f = ExampleFiles(out / "kitti_example.toml", out / "gps_given.txt", out / "gps_held_out.txt",
+                     np.flatnonzero(held))
+    write_text_atomic(f.gps_given, "\n".join([SIGMA_HEADER, *given]) + "\n")
+    write_text_atomic(f.gps_held_out, "\n".join([header, *(rows[i] for i in f.rows_held)]) + "\n")
+    write_text_atomic(f.manifest, dumps_toml(_example_manifest(Path(imu_path), f.gps_given, len(rows))))
+    return f
+
+
+def held_out_fixes(f: ExampleFiles) -> tuple[np.ndarray, np.ndarray]:
+    """(t on the files' clock, lla) of the held-out fixes, read through the KITTI reader."""
+    gs = read_kitti_gnss(f.gps_held_out)
+    return gs.t0_s + gs.t, gs.lla
+
+
+def load_case(imu_path: str | Path, gps_path: str | Path, skip: int = 10,
+              selection: str = "example", work_dir: str | Path | None = None) -> KittiCase:
+    """The example's case loaded as ``slamnav run`` loads it: the files of
+    :func:`write_example_files` (in ``work_dir``, else a temporary folder) read through the
+    manifest loader. The log is a car's (``[vehicle] kind = "car"``, the OXTS unit in the car's
+    axes): the graph adds the non-holonomic constraint only when its configuration asks for it
+    (:data:`CAR_GRAPH`). The graph starts at the first given fix (row 1)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        f = write_example_files(work_dir or tmp, imu_path, gps_path, skip, selection)
+        lg = load_manifest(f.manifest)
+        t_held, lla_held = held_out_fixes(f)
+    ref = lg.meta.time_ref_s
+    return KittiCase(lg, t_held - ref, lla_held, f.rows_held, ref)
+
+
+def score_run(run_dir: str | Path, f: ExampleFiles, name: str = "trajectory.csv") -> tuple[float, int]:
+    """:func:`held_out_rms` of a finished ``slamnav run`` (its ``name`` CSV, on the files' clock)."""
+    tr = read_trajectory_csv(Path(run_dir) / name)
+    t_held, lla_held = held_out_fixes(f)
+    return held_out_rms(tr.t, tr.lla, t_held, lla_held)
 
 
 def held_out_rms(t, lla, t_held, lla_held) -> tuple[float, int]:
@@ -120,3 +181,11 @@ def example_config(base: SlamnavConfig | None = None, overrides: dict | None = N
     cfg = base or SlamnavConfig()
     g = {**EXAMPLE_PRIOR_BIAS_SIGMA, **(CAR_GRAPH if car else {}), **(overrides or {})}
     return dataclasses.replace(cfg, graph=dataclasses.replace(cfg.graph, **g))
+
+
+def write_example_config(path: str | Path, overrides: dict | None = None, car: bool = True) -> Path:
+    """The ``[graph]`` section of :func:`example_config` as a ``--config`` file for ``slamnav
+    run``. Returns the path."""
+    g = {**EXAMPLE_PRIOR_BIAS_SIGMA, **(CAR_GRAPH if car else {}), **(overrides or {})}
+    write_text_atomic(path, dumps_toml({"graph": g}))
+    return Path(path)

@@ -153,6 +153,23 @@ def test_kitti_origin_and_sigma_options(tmp_path):
     assert np.allclose(g.pos_sigma_n, 0.5)
 
 
+def test_kitti_per_fix_sigma_column(tmp_path):
+    """A ``Time,X,Y,Z,sigma`` file: each fix its own sigma (over ``sigma_m``); a sigma <= 0 is an
+    error at its line."""
+    p = tmp_path / "gps.txt"
+    p.write_text("Time,X,Y,Z,sigma\n10.0,0,0,0,1.0\n11.0,100.0,0,0,0.25\n")
+    g = read_kitti_gnss(p, ReadOptions(sigma_m=0.5))
+    np.testing.assert_array_equal(g.pos_sigma_n, [[1.0] * 3, [0.25] * 3])
+    assert read_kitti_gnss(p).lla[1] == pytest.approx(read_kitti_gnss(p, ReadOptions()).lla[1])
+    p.write_text("Time,X,Y,Z,sigma\n10.0,0,0,0,1.0\n11.0,100.0,0,0,0\n")
+    with pytest.raises(LogFormatError, match="sigma must be > 0") as ei:
+        read_kitti_gnss(p)
+    assert ei.value.line == 3
+    p.write_text("Time,X,Y,Z\n10.0,0,0,0,1.0\n")  # a fifth field without the header's column
+    with pytest.raises(LogFormatError, match="expected 4 fields"):
+        read_kitti_gnss(p)
+
+
 def test_implausible_values_are_errors_at_their_line(tmp_path):
     rows = [(T0_NS + k * 5_000_000, 0, 0, 0, 0, 0, -9.8) for k in range(4)]
     rows[2] = (rows[2][0], 0, 0, 0, 2.0e5, 0, -9.8)  # 20000 g

@@ -14,8 +14,12 @@
   local metres taken as east, north, up about ``origin_lla`` (manifest ``[gnss] origin_lla``,
   degrees/metres; default :data:`DEFAULT_ORIGIN_LLA_DEG`, Karlsruhe where KITTI was recorded: the
   file carries no geodetic origin, and the choice changes gravity and Earth rate by ~1e-5
-  relative). The file has no sigmas: ``sigma_m`` (default :data:`DEFAULT_SIGMA_M`, the
+  relative). The wheel's file has no sigmas: ``sigma_m`` (default :data:`DEFAULT_SIGMA_M`, the
   sqrt(0.07) m of gtsam's own ``IMUKittiExampleGPS.py``) is used for all three axes; no velocity.
+  A file whose header is ``Time,X,Y,Z,sigma`` gives each fix its own 1-sigma (m, all three
+  axes; > 0), which takes precedence over ``sigma_m`` (the files
+  :func:`slamnav.eval.kitti_example.write_example_files` writes: the example's start-up
+  position prior is a fix with 1 m).
 
 Time system: the files' own seconds (the same clock in both files; not GPS time). Q is reported as
 1 (the default of GnssFixes for files without a quality flag).
@@ -71,9 +75,27 @@ def read_kitti_gnss(path: str | Path, opts: ReadOptions = ReadOptions()) -> Gnss
     return parse_text_file(path, lambda lines: _kitti_gnss(path, lines, opts))
 
 
+#: the header of a GPS file with a per-fix 1-sigma column
+SIGMA_HEADER = "Time,X,Y,Z,sigma"
+
+
+def _fix_sigmas(data: np.ndarray, nums: np.ndarray, path: Path, opts: ReadOptions) -> np.ndarray:
+    """Per-fix position 1-sigma (m, n x 3): the file's ``sigma`` column, else one value."""
+    n = len(data)
+    if data.shape[1] == 5:
+        bad = ~(np.isfinite(data[:, 4]) & (data[:, 4] > 0))
+        if bad.any():
+            raise LogFormatError(f"sigma must be > 0 m, got {data[bad, 4][0]!r}", path=path,
+                                 line=int(nums[bad][0]))
+        return np.repeat(data[:, 4:5], 3, axis=1)
+    sigma = opts.sigma_m if opts.sigma_m is not None else DEFAULT_SIGMA_M
+    return np.full((n, 3), float(sigma))
+
+
 def _kitti_gnss(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     start = _skip_header(lines, path, "Time")
-    nums, data = numeric_table(path, lines, ncols=4, sep=",", start=start)
+    has_sigma = start > 0 and lines[start - 1].strip().replace(" ", "") == SIGMA_HEADER
+    nums, data = numeric_table(path, lines, ncols=5 if has_sigma else 4, sep=",", start=start)
     check_time_range(data[:, 0], path, nums)
     keep = check_increasing(data[:, 0], nums, path)
     data = data[keep]
@@ -83,8 +105,7 @@ def _kitti_gnss(path: Path, lines: list[str], opts: ReadOptions) -> GnssStream:
     origin = np.array([math.radians(o[0]), math.radians(o[1]), float(o[2])])
     lla = enu_to_lla(data[:, 1:4], origin)
     n = len(data)
-    sigma = opts.sigma_m if opts.sigma_m is not None else DEFAULT_SIGMA_M
     t0, rel = split_float_epoch(data[:, 0])
-    return GnssStream(t0_s=t0, t=rel, lla=lla, pos_sigma_n=np.full((n, 3), float(sigma)),
+    return GnssStream(t0_s=t0, t=rel, lla=lla, pos_sigma_n=_fix_sigmas(data, nums[keep], path, opts),
                       vel_n=np.full((n, 3), np.nan), vel_sigma_n=np.full((n, 3), np.nan),
                       quality=np.ones(n, np.int64), clock=CLOCK_KITTI, source=str(path))
