@@ -11,6 +11,8 @@ from ..types import GnssFixes
 from .tangent import TangentFrame
 
 _TOL = 1e-6
+#: s: a position difference over a longer span gives no velocity (:func:`reset_to_fix`)
+MAX_DIFF_S = 15.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,3 +87,21 @@ def acceleration_near(g: GnssN0, t: float, span: float = 1.0) -> np.ndarray:
     if idx.size >= 2 and g.t[idx[-1]] - g.t[idx[0]] > 0.05:
         return (g.v_ant_n0[idx[-1]] - g.v_ant_n0[idx[0]]) / (g.t[idx[-1]] - g.t[idx[0]])
     return np.zeros(3)
+
+
+def reset_to_fix(R_n0b: np.ndarray, v_n0: np.ndarray, t_fix: float, p_ant_n0: np.ndarray,
+                 lever_arm_b: np.ndarray, v_body_n0: np.ndarray | None,
+                 prev_fix: tuple[float, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    """Position and velocity (n0) of a keyframe at a fix, from the dead-reckoned attitude
+    ``R_n0b`` and velocity ``v_n0``: the body origin under the antenna ``p_ant_n0`` (lever arm
+    ``lever_arm_b``, body); the velocity ``v_body_n0`` the fix gives (its antenna velocity less the
+    arm's rotation term; None: none, or not used), else the causal mean velocity since the
+    previous fix ``prev_fix = (t, p_ant_n0)`` when that is at most :data:`MAX_DIFF_S` before,
+    else ``v_n0``. The rule of the offline dead reckoning (previous fix: the one before in the
+    fix list) and of the live keyframes (the last fix received)."""
+    p = p_ant_n0 - R_n0b @ lever_arm_b
+    if v_body_n0 is not None:
+        return p, v_body_n0
+    if prev_fix is not None and t_fix - prev_fix[0] <= MAX_DIFF_S:
+        return p, (p_ant_n0 - prev_fix[1]) / (t_fix - prev_fix[0])
+    return p, v_n0

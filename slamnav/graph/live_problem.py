@@ -32,11 +32,11 @@ import numpy as np
 from ..errors import ConfigError
 from ..types import FlightLog, GnssFixes
 from . import factors as fb
-from .gnss import gnss_in_frame
+from .gnss import gnss_in_frame, reset_to_fix
 from .imu import bias_to_gtsam, imu_factor, make_params, preintegrate
 from .keyframes import _TOL, split_imu
 from ..imu_belief import graph_belief
-from .problem import _GRAVITY_REFRESH_M, _MAX_DIFF_S, _gnss_factors, build_problem
+from .problem import _GRAVITY_REFRESH_M, _gnss_factors, build_problem
 from .stepper import KeyframeInput
 
 _UNSUPPORTED = ("unmodelled_imu_errors", "estimate_imu_scale_misalignment", "estimate_gnss_latency")
@@ -208,13 +208,11 @@ class LiveProblem:
         if g is not None:
             i = min(int(np.searchsorted(ts, t_k)), ts.size - 1)  # the rate sample (offline's)
             v_arm = self._arm_velocity(R, w[i])
-            p = g.p_ant_n0[0] - R @ self.arm
             fix_p = g.p_ant_n0[0]
             if g.has_vel[0] and cfg.use_gnss_velocity:
-                v = g.v_ant_n0[0] - v_arm
                 fix_v = g.v_ant_n0[0]
-            elif t_k - self._prev_fix[0] <= _MAX_DIFF_S:
-                v = (g.p_ant_n0[0] - self._prev_fix[1]) / (t_k - self._prev_fix[0])
+            p, v = reset_to_fix(R, v, t_k, fix_p, self.arm, None if fix_v is None else fix_v - v_arm,
+                                self._prev_fix)
             recs = tuple(_gnss_factors(k, 0, g, self.arm, v_arm, cfg, None))
             facs += [r.factor for r in recs]
             self._prev_fix = (t_k, g.p_ant_n0[0].copy())

@@ -30,7 +30,7 @@ from ..types import FlightLog, VehicleSpec
 from . import alignment, factors as fb, imu_calibration as ic, latency as lat
 from ..config.graph import GraphConfig
 from .gnss import (GnssN0, acceleration_near, displacement_velocity, fix_at_keyframes,
-                   gnss_in_frame, velocity_near)
+                   gnss_in_frame, reset_to_fix, velocity_near)
 from .imu import (bias_to_gtsam, imu_factor, imu_factor_const_bias, make_params, preintegrate,
                   preintegrate_const_bias, saturation_white_var, unmodelled_bias_var)
 from .keyframes import ImuSegments, select_keyframes, split_imu
@@ -40,7 +40,6 @@ from .tangent import TangentFrame
 
 log_ = logging.getLogger(__name__)
 
-_MAX_DIFF_S = 15.0  # s: position differences older than this give no velocity
 _DEADBAND_SIGMAS = 3.0  # input changes within this many noise sigmas are not counted
 _GRAVITY_REFRESH_M = 100.0  # recompute the gravity vector after moving this far (15 urad)
 _PROGRESS_STEP = 100  # keyframes between two progress reports
@@ -396,12 +395,10 @@ def _reset_to_fix(s: ProblemSetup, k: int, state: gtsam.NavState):
     j, g = s.fix[k], s.g
     if j < 0:
         return R, p, v, state
-    p = g.p_ant_n0[j] - R @ s.lever_arm_b
-    if g.has_vel[j] and s.cfg.use_gnss_velocity:
-        v = g.v_ant_n0[j] - _arm_velocity(s, k, R)
-    elif j > 0 and g.t[j] - g.t[j - 1] <= _MAX_DIFF_S:
-        # no GNSS velocity: the (causal) mean velocity since the previous fix
-        v = (g.p_ant_n0[j] - g.p_ant_n0[j - 1]) / (g.t[j] - g.t[j - 1])
+    v_fix = (g.v_ant_n0[j] - _arm_velocity(s, k, R)
+             if g.has_vel[j] and s.cfg.use_gnss_velocity else None)
+    prev = (float(g.t[j - 1]), g.p_ant_n0[j - 1]) if j > 0 else None
+    p, v = reset_to_fix(R, v, float(g.t[j]), g.p_ant_n0[j], s.lever_arm_b, v_fix, prev)
     return R, p, v, gtsam.NavState(gtsam.Rot3(R), p, v)
 
 
