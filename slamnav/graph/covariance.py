@@ -268,7 +268,8 @@ class SelectedMarginals:
         covs = selected_covariances(graph, values, groups, factorization)
         missing = [i for i, c in enumerate(covs) if c is None]
         if missing:  # keys of a group in no common clique (e.g. the last keyframe's effective
-            # bias of the IMU calibration, linked to its pose only through the slow bias):
+            # bias of the IMU calibration: in no ImuFactor, linked to its pose only through the
+            # differenced bias step to the previous keyframe's bias and kappa):
             # gtsam's exact joint query, one elimination each -- rare, so affordable
             ref = gtsam_marginals(graph, values, factorization)
             for i in missing:

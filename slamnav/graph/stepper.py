@@ -37,8 +37,9 @@ from .solver import Solver
 
 log_ = logging.getLogger(__name__)
 
-#: symbols of the IMU calibration's variables (imu_calibration: slow bias c, chained kappa k)
-CALIBRATION_CHRS = (ord("c"), ord("k"))
+#: symbols of the IMU calibration's variables shared across keyframes (imu_calibration: the
+#: chained scale/misalignment vector kappa; the slow bias is differenced out, not a variable)
+CALIBRATION_CHRS = (ord("k"),)
 #: keyframes still relinearised when a live run skips relinearisation (the older ones are
 #: held at their linearisation point: their cliques reach the root, the expensive part)
 RECENT_KEYFRAMES = 10
