@@ -9,6 +9,10 @@ Fix selection (file row ``i``, row 0 being a garbage start sample):
 - ``offset1``: the fixes with ``i % skip == 1`` (an older selection, docs/graph.md).
 
 Score: 3D RMS of the estimate (interpolated at the fix times) against the held-out fixes.
+
+The case is the files ``slamnav run`` reads (:func:`write_example_files`, :func:`write_example_config`),
+and :func:`load_case` loads them through the manifest loader, so the script's figure and the
+CLI's (:func:`score_run` on its trajectory.csv) are one (docs/graph.md, KITTI).
 """
 
 from __future__ import annotations
@@ -100,7 +104,8 @@ def _gps_rows(gps_path: Path) -> tuple[str, list[str]]:
     start = next(i for i, ln in enumerate(lines) if ln.strip())
     rows = [s for _n, s in iter_data_lines(lines[start + 1:])]
     if len(rows) != len(read_kitti_gnss(gps_path)):
-        raise LogFormatError("rows out of time order: not the wheel's file", path=gps_path)
+        raise LogFormatError("expected the wheel's KITTI GPS file: a header line, then rows in "
+                             "time order", path=gps_path)
     return lines[start].strip(), rows
 
 
@@ -119,8 +124,8 @@ def _example_manifest(imu_path: Path, gps_given: Path, n_gps_rows: int) -> dict:
 def write_example_files(out_dir: str | Path, imu_path: str | Path, gps_path: str | Path,
                         skip: int = 10, selection: str = "example") -> ExampleFiles:
     """Write the example's case into ``out_dir`` for ``slamnav run``: the given fixes of
-    :func:`used_rows` (row 1 with the 1 m of :data:`START_SIGMA_M`, the others with the file's
-    sigma) as a KITTI GPS file with a sigma column, the held-out ones (from row 1 on) as a
+    :func:`used_rows` (row 1 with the 1 m of :data:`START_SIGMA_M`, the others with the reader's
+    sqrt(0.07) m) as a KITTI GPS file with a sigma column, the held-out ones (from row 1 on) as a
     plain one, and the manifest ``kitti_example.toml`` naming the wheel's IMU file."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
