@@ -97,6 +97,13 @@ class GraphConfig:
     isam2_landmark_threshold_m: float = 0.5
     isam2_bias_threshold_sigmas: float = 0.5
     isam2_relinearize_skip: int = 10
+    #: at each iSAM2 relinearisation check (every ``isam2_relinearize_skip`` updates) one more
+    #: update relinearises every variable of the newest this many keyframes (the older ones and
+    #: the other variables stay with the thresholded check): the check's deltas of old states
+    #: are wildfire-stale, and on a weakly observable heading which stale decisions round-off
+    #: flips moved the causal attitude by 0.45 deg (a live stream's float32 values; 0.03 deg
+    #: with 25, 10 s at 2.5 keyframes/s; docs/graph.md "Solvers"). 0: no such update
+    isam2_recent_relinearization_keyframes: int = 25
     #: iSAM2 wildfire threshold of the back-substitution (the online estimate of old states may
     #: lag by up to this; the final smoothed solution is fully back-substituted). In mixed units
     #: (rad, m, m/s, bias units). Not only an output lag: iSAM2 decides relinearisation from
@@ -183,3 +190,6 @@ class GraphConfig:
             c.fail("gnss_latency_segment_s", "must be > 0 (inf: one latency for the whole log)")
         if not (self.lm_max_iterations >= 1 and self.isam2_relinearize_skip >= 1):
             c.fail("lm_max_iterations", "iteration counts must be >= 1")
+        if not (isinstance(self.isam2_recent_relinearization_keyframes, int)
+                and self.isam2_recent_relinearization_keyframes >= 0):
+            c.fail("isam2_recent_relinearization_keyframes", "must be an integer >= 0 (0 = off)")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 
+from .isam2_recent import RecentRelinearization
 from .keys import B, V, X
 
 
@@ -47,6 +48,8 @@ class Solver:
         self.kind, self.cfg, self.factorization = kind, cfg, factorization
         if kind == "isam2":
             self.s = gtsam.ISAM2(isam_params(cfg, factorization, noise))
+            self.recent = RecentRelinearization(cfg.isam2_recent_relinearization_keyframes,
+                                                cfg.isam2_relinearize_skip)
         elif cfg.fixed_lag_kind == "incremental":
             self.s = gtsam.IncrementalFixedLagSmoother(cfg.fixed_lag_s,
                                                        isam_params(cfg, factorization, noise))
@@ -57,16 +60,21 @@ class Solver:
         self._window_marginals = None
 
     def update(self, graph, values, stamps, no_relin=None):
-        """One update; ``no_relin`` (iSAM2: a KeyList) keys not to relinearise in it."""
+        """One update; ``no_relin`` (iSAM2: a KeyList) keys not to relinearise in it (a live
+        run falling behind: nor the newest keyframes' full relinearisation then)."""
         self._window_marginals = None
-        if self.kind == "isam2" and no_relin is not None:
+        if self.kind != "isam2":
+            self.s.update(graph, values, stamps)
+            return
+        self.recent.add(values)
+        if no_relin is not None:
             up = gtsam.ISAM2UpdateParams()
             up.noRelinKeys = no_relin
             self.s.update(graph, values, up)
-        elif self.kind == "isam2":
-            self.s.update(graph, values)
         else:
-            self.s.update(graph, values, stamps)
+            self.s.update(graph, values)
+        if self.recent.due() and no_relin is None:
+            self.recent.update(self.s)
 
     def estimate(self) -> gtsam.Values:
         return self.s.calculateEstimate()

@@ -3,7 +3,8 @@
 ``data/incremental_before.npz`` holds that loop's outputs (recorded before the split, every 20th
 row of each trajectory and the run's counters) on three short flights: GNSS outage, range-
 bearing landmarks, pixel landmarks. They were recorded with ``isam2_wildfire_threshold`` 1.0,
-the default then, so the runs here pin it (the comparison is of the loop, not of the setting)."""
+the default then, and before ``isam2_recent_relinearization_keyframes`` (0: off), so the runs
+here pin both (the comparison is of the loop, not of the settings)."""
 
 from __future__ import annotations
 
@@ -48,7 +49,8 @@ def summary(result, prefix: str) -> dict[str, np.ndarray]:
 def outputs():
     out = {}
     cfg = default_config()
-    graph = dataclasses.replace(cfg.graph, isam2_wildfire_threshold=1.0)
+    graph = dataclasses.replace(cfg.graph, isam2_wildfire_threshold=1.0,
+                                isam2_recent_relinearization_keyframes=0)
     cfg = dataclasses.replace(cfg, graph=graph)
     for fn, log in flights().items():
         for est in ("isam2", "fixed-lag"):

@@ -9,16 +9,20 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from pymavlink.dialects.v20 import common as mav
 
+from slamnav import geo
 from slamnav.config import default_config
 from slamnav.errors import ConfigError
+from slamnav.frames import attitude_error_n, quat_to_dcm
 from slamnav.graph.estimator import make_estimator
 from slamnav.io.run_dir import extra_trajectory_file
 from slamnav.live.graph_live import LiveGraph
 from slamnav.live.live_csv import LiveCsv
+from slamnav.live.mavlink_codec import decode, encode_gps_input, encode_imu
 from slamnav.live.record import LiveStats
 from slamnav.live.runner import LiveOptions, _process, _Sinks
-from slamnav.live.samples import Arrival
+from slamnav.live.samples import Arrival, ImuSample
 from slamnav.live.replay import ReplayOptions, log_samples
 from slamnav.pipeline import run_log_to_dir
 
@@ -27,13 +31,8 @@ from live_kit import (check_faults_tolerated, horizontal_rmse, interrupted_run, 
 
 SPEED = 5.0
 NAMES = ("isam2", "fixed-lag")
-#: live over UDP against offline, attitude (deg). The stream's float32 / 1e-7 deg quantisation
-#: flips some of iSAM2's relinearisation decisions (wildfire threshold 0.01: the deltas of the
-#: old states are kept current, tests/graph/test_graph_walk_causal.py), and on paper_uav's
-#: weakly observable heading the two causal solutions then differ by up to 0.45 deg while both
-#: stay 0.53-0.59 deg RMS from the truth; the in-process test above (no quantisation) is exact.
-#: Issue 16's 0.05 deg is met by fixed-lag, not by isam2 at this threshold (docs/live.md).
-ATTITUDE_TOLERANCE_DEG = {"isam2": 0.5, "fixed-lag": 0.05}
+#: live against offline causal output: issue 16's bars (m, deg)
+POSITION_TOLERANCE_M, ATTITUDE_TOLERANCE_DEG = 0.5, 0.05
 #: the file of each estimator's causal output in an offline run folder
 CAUSAL = {"isam2": "trajectory.csv", "fixed-lag": extra_trajectory_file("causal")}
 
@@ -65,6 +64,31 @@ def _with_outage(log, t0: float, t1: float):
     return dataclasses.replace(log, gnss=g.select((g.t < t0) | (g.t > t1)))
 
 
+def _offline_causal(flight, name):
+    r = make_estimator(name).run(flight.without_truth(), default_config())
+    return r, (r.trajectory if name == "isam2" else r.extra_trajectories["causal"])
+
+
+def _stepped(flight, name, samples):
+    """The live graph fed ``samples`` one by one, as the runner does; (its rows, itself)."""
+    lg = LiveGraph(default_config(), flight.meta, name)
+    rows = []
+    for s in samples:
+        rows += lg.push(s)
+        rows += lg.idle()  # the runner asks after each arrival
+    rows += lg.finish()
+    return rows, lg
+
+
+def _through_mavlink(samples):
+    """Each sample packed into the message ``slamnav replay`` sends and parsed back by
+    pymavlink: the stream's float32 / degE7 / microsecond values, without a socket."""
+    link = mav.MAVLink(None)
+    for s in samples:
+        msg = encode_imu(s) if isinstance(s, ImuSample) else encode_gps_input(s)
+        yield decode(link.decode(bytearray(msg.pack(link))))
+
+
 @pytest.mark.parametrize("outage", [False, True])
 @pytest.mark.parametrize("name", NAMES)
 def test_in_process_stepping_equals_offline_causal(flight, name, outage):
@@ -72,14 +96,8 @@ def test_in_process_stepping_equals_offline_causal(flight, name, outage):
     with a 6 s GNSS outage too (the outage keyframes are placed on the offline grid)."""
     if outage:
         flight = _with_outage(flight, 12.0, 18.0)
-    r = make_estimator(name).run(flight.without_truth(), default_config())
-    ref = r.trajectory if name == "isam2" else r.extra_trajectories["causal"]
-    lg = LiveGraph(default_config(), flight.meta, name)
-    rows = []
-    for s in log_samples(flight):
-        rows += lg.push(s)
-        rows += lg.idle()  # the runner asks after each arrival
-    rows += lg.finish()
+    r, ref = _offline_causal(flight, name)
+    rows, lg = _stepped(flight, name, log_samples(flight))
     assert np.array_equal([x.t for x in rows], ref.t)
     nav = np.array([x.nav for x in rows])
     assert np.max(np.abs(nav[:, 0:2] - ref.lla[:, 0:2])) < 1e-12  # rad: 6 µm
@@ -87,6 +105,26 @@ def test_in_process_stepping_equals_offline_causal(flight, name, outage):
     assert np.max(np.abs(np.abs(np.sum(nav[:, 6:10] * ref.q_nb, axis=1)) - 1.0)) < 1e-10
     assert np.max(np.abs(np.array([x.par for x in rows])[:, 0:3] - ref.gyro_bias)) < 1e-9
     assert lg.record_fields()["counters"]["keyframes"] == r.diagnostics.counters["keyframes"]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_stream_rounding_does_not_move_the_causal_estimate(flight, name):
+    """The samples rounded as the MAVLink messages carry them (relative changes of 1e-7, 1 cm
+    in latitude/longitude) move the causal estimate by less than issue 16's bars: the estimate
+    is a smooth function of its inputs, not of which relinearisation decisions round-off flips
+    (isam2 with its relinearisation check on stale wildfire deltas: 0.45 deg, docs/graph.md
+    "Solvers")."""
+    _, ref = _offline_causal(flight, name)
+    rows, _ = _stepped(flight, name, _through_mavlink(log_samples(flight)))
+    t = np.array([x.t for x in rows])
+    i = np.searchsorted(ref.t, t).clip(0, len(ref.t) - 1)
+    same = np.abs(ref.t[i] - t) < 1e-6
+    assert same.mean() > 0.99
+    nav = np.array([x.nav for x in rows])[same]
+    dp = geo.lla_diff_to_ned(nav[:, 0:3], ref.lla[i[same]])
+    dth = attitude_error_n(quat_to_dcm(nav[:, 6:10]), quat_to_dcm(ref.q_nb[i[same]]))
+    assert np.max(np.linalg.norm(dp, axis=1)) < 0.1 * POSITION_TOLERANCE_M
+    assert np.degrees(np.max(np.linalg.norm(dth, axis=1))) < ATTITUDE_TOLERANCE_DEG
 
 
 @pytest.mark.parametrize("shift_s", [0.0, 0.002])
@@ -129,7 +167,7 @@ def test_replay_into_live_equals_offline(flight, offline, tmp_path, name):
     assert rec["stream_counters"]["gnss_received"] == len(flight.gnss)
     assert len(live) > 0.95 * len(offline[name])
     dp, dth = max_differences(live, offline[name])
-    assert dp < 0.5 and dth < ATTITUDE_TOLERANCE_DEG[name], (dp, dth)
+    assert dp < POSITION_TOLERANCE_M and dth < ATTITUDE_TOLERANCE_DEG, (dp, dth)
     lat = rec["update_latency"]
     assert lat["count"] > 0 and 0 < lat["median_s"] <= lat["p95_s"] <= lat["max_s"]
     st = rec["update_latency_stages"]

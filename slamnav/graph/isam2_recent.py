@@ -1,0 +1,62 @@
+"""iSAM2: the newest keyframes relinearised in full at each relinearisation check.
+
+iSAM2 checks relinearisation every ``relinearizeSkip`` updates on its deltas, which the
+wildfire threshold leaves stale below the re-eliminated top of the tree. On a weakly observable
+heading (``paper_uav``: yaw 1-sigma ~18 deg over 30 s) the causal estimate then hangs on which of
+those stale decisions round-off flips: a live stream's float32 / degE7 values moved it by up to
+0.45 deg from the offline run, while the causal optimum (Levenberg-Marquardt on the factors so
+far) moves by 0.004 deg. After each check one more update relinearises every variable of the
+newest ``isam2_recent_relinearization_keyframes`` keyframes (gtsam's ``forceFullSolve`` with
+``force_relinearize``: a full back-substitution, then every variable not in ``noRelinKeys``;
+the older keyframes and the other variables, landmarks among them, are held there and keep the
+thresholded check). Bounded: the re-eliminated part is the newest keyframes' cliques.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import gtsam
+
+#: state symbols of a keyframe (pose, velocity, bias), see :mod:`.keys`
+_STATE_CHRS = (ord("x"), ord("v"), ord("b"))
+
+
+class RecentRelinearization:
+    """Which keys the extra update holds: every key, except the states of the newest ``n``
+    keyframes; fed the values of each update, in keyframe order."""
+
+    def __init__(self, n: int, skip: int):
+        self.n, self.skip = n, skip
+        self.calls = 0  #: iSAM2 updates so far (gtsam's own count, extra ones included)
+        self.held = gtsam.KeyList()
+        self._recent: deque = deque()  #: (index, keys) of the newest keyframes
+
+    def add(self, values: gtsam.Values) -> None:
+        """Register the new variables of an update."""
+        states: dict[int, list[int]] = {}
+        for key in values.keys():
+            sym = gtsam.Symbol(key)
+            if sym.chr() in _STATE_CHRS:
+                states.setdefault(sym.index(), []).append(key)
+            else:
+                self.held.push_back(key)
+        for idx in sorted(states):
+            self._recent.append((idx, states[idx]))
+        while len(self._recent) > self.n:
+            for key in self._recent.popleft()[1]:
+                self.held.push_back(key)
+
+    def due(self) -> bool:
+        """Count one update; True when it was a relinearisation check."""
+        self.calls += 1
+        return self.n > 0 and self.calls % self.skip == 0 and bool(self._recent)
+
+    def update(self, isam: gtsam.ISAM2) -> None:
+        """The extra update (counted as an iSAM2 update)."""
+        up = gtsam.ISAM2UpdateParams()
+        up.forceFullSolve = True
+        up.force_relinearize = True
+        up.noRelinKeys = self.held
+        self.calls += 1
+        isam.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), up)
