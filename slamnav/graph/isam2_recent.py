@@ -52,11 +52,11 @@ class RecentRelinearization:
         self.calls += 1
         return self.n > 0 and self.calls % self.skip == 0 and bool(self._recent)
 
-    def update(self, isam: gtsam.ISAM2) -> None:
+    def update(self, isam: gtsam.ISAM2) -> gtsam.ISAM2Result:
         """The extra update (counted as an iSAM2 update)."""
         up = gtsam.ISAM2UpdateParams()
         up.forceFullSolve = True
         up.force_relinearize = True
         up.noRelinKeys = self.held
         self.calls += 1
-        isam.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), up)
+        return isam.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), up)
