@@ -104,6 +104,11 @@ class GraphConfig:
     #: flips moved the causal attitude by 0.45 deg (a live stream's float32 values; 0.03 deg
     #: with 25, 10 s at 2.5 keyframes/s; docs/graph.md "Solvers"). 0: no such update
     isam2_recent_relinearization_keyframes: int = 25
+    #: ... only while the causal heading 1-sigma (the online covariance epochs) is above this
+    #: many times ``isam2_relinearize_threshold`` (its attitude part): the round-off
+    #: sensitivity is that of a weakly observed heading, and the update is whole-tree in gtsam
+    #: (its cost grows with the flight). 0: at every check
+    isam2_recent_relinearization_heading_ratio: float = 10.0
     #: iSAM2 wildfire threshold of the back-substitution (the online estimate of old states may
     #: lag by up to this; the final smoothed solution is fully back-substituted). In mixed units
     #: (rad, m, m/s, bias units). Not only an output lag: iSAM2 decides relinearisation from
@@ -193,3 +198,5 @@ class GraphConfig:
         if not (isinstance(self.isam2_recent_relinearization_keyframes, int)
                 and self.isam2_recent_relinearization_keyframes >= 0):
             c.fail("isam2_recent_relinearization_keyframes", "must be an integer >= 0 (0 = off)")
+        if not self.isam2_recent_relinearization_heading_ratio >= 0:
+            c.fail("isam2_recent_relinearization_heading_ratio", "must be >= 0 (0: at every check)")

@@ -48,8 +48,9 @@ class Solver:
         self.kind, self.cfg, self.factorization = kind, cfg, factorization
         if kind == "isam2":
             self.s = gtsam.ISAM2(isam_params(cfg, factorization, noise))
-            self.recent = RecentRelinearization(cfg.isam2_recent_relinearization_keyframes,
-                                                cfg.isam2_relinearize_skip)
+            self.recent = RecentRelinearization(
+                cfg.isam2_recent_relinearization_keyframes, cfg.isam2_relinearize_skip,
+                cfg.isam2_recent_relinearization_heading_ratio * cfg.isam2_relinearize_threshold)
         elif cfg.fixed_lag_kind == "incremental":
             self.s = gtsam.IncrementalFixedLagSmoother(cfg.fixed_lag_s,
                                                        isam_params(cfg, factorization, noise))
@@ -103,6 +104,8 @@ class Solver:
 
     def cov(self, k: int):
         cx = self._marginal_of(X(k))
+        if self.kind == "isam2":  # the gate of the newest keyframes' full relinearisation
+            self.recent.observe(self.s.calculateEstimatePose3(X(k)).rotation().matrix(), cx[:3, :3])
         cv = self._marginal_of(V(k))
         cb = self._marginal_of(B(k))
         c = np.zeros((9, 9))
