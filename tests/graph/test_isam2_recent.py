@@ -64,3 +64,46 @@ def test_exactly_the_newest_keyframes_are_relinearised_at_the_checks():
     # a check every SKIP updates, the extra ones counted
     assert checks[0] == SKIP - 1 and len(checks) >= K // SKIP - 1
     assert rr.calls == K + len(checks)
+
+
+def test_the_heading_sigma_is_the_spread_of_the_navigation_frame_yaw():
+    """observe() takes gtsam's body-frame attitude covariance to the navigation frame: against
+    the spread of the vertical axis of Log(R Exp(d) R^T) over samples d of that covariance."""
+    rng = np.random.default_rng(2)
+    R_nb = gtsam.Rot3.RzRyRx(0.3, -0.4, 1.2)
+    A = rng.normal(0.0, 0.05, (3, 3))
+    cov_theta_b = A @ A.T + np.diag([1e-4, 4e-4, 9e-4])
+    rr = RecentRelinearization(N, SKIP, heading_sigma_max_rad=0.01)
+    rr.observe(R_nb.matrix(), cov_theta_b)
+    d_b = rng.multivariate_normal(np.zeros(3), cov_theta_b, size=20000)
+    yaw_n = [gtsam.Rot3.Logmap(R_nb.compose(gtsam.Rot3.Expmap(d)).compose(R_nb.inverse()))[2]
+             for d in d_b]
+    assert abs(rr.heading_sigma_rad / np.std(yaw_n) - 1.0) < 0.03
+
+
+def test_the_extra_update_runs_only_while_the_heading_is_weakly_observed():
+    """Before the first covariance epoch and while the heading 1-sigma is above the gate, each
+    relinearisation check carries the extra update; below it, none."""
+    rng = np.random.default_rng(3)
+    params = gtsam.ISAM2Params()
+    params.relinearizeSkip = SKIP
+    params.setRelinearizeThreshold(1e9)
+    isam = gtsam.ISAM2(params)
+    gate = 0.02
+    rr = RecentRelinearization(N, SKIP, heading_sigma_max_rad=gate)
+    sigma_at = {10: 0.5 * gate, 20: 2.0 * gate}  # heading observed at 10, lost again at 20
+    ran, gated = [], []
+    for k in range(K):
+        if k in sigma_at:
+            rr.observe(np.eye(3), np.diag([1e-6, 1e-6, sigma_at[k] ** 2]))
+        g, v = _keyframe(k, rng)
+        rr.add(v)
+        isam.update(g, v)
+        if rr.due():
+            rr.update(isam)
+            ran.append(k)
+        elif rr.calls % SKIP == 0:  # a relinearisation check without the extra update
+            gated.append(k)
+    assert any(k < 10 for k in ran) and any(k >= 20 for k in ran)
+    assert gated and all(10 <= k < 20 for k in gated) and all(k < 10 or k >= 20 for k in ran)
+    assert rr.extra == len(ran) and rr.calls == K + len(ran)
