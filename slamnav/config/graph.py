@@ -107,7 +107,8 @@ class GraphConfig:
     #: ... only while the causal heading 1-sigma (the online covariance epochs) is above this
     #: many times ``isam2_relinearize_threshold`` (its attitude part): the round-off
     #: sensitivity is that of a weakly observed heading, and the update is whole-tree in gtsam
-    #: (its cost grows with the flight). 0: at every check
+    #: (its cost grows with the flight). 0: at every check; open until the first epoch (an
+    #: infinite interval: always open)
     isam2_recent_relinearization_heading_ratio: float = 10.0
     #: iSAM2 wildfire threshold of the back-substitution (the online estimate of old states may
     #: lag by up to this; the final smoothed solution is fully back-substituted). In mixed units
