@@ -114,8 +114,15 @@ def test_stream_rounding_does_not_move_the_causal_estimate(flight, name):
     is a smooth function of its inputs, not of which relinearisation decisions round-off flips
     (isam2 with its relinearisation check on stale wildfire deltas: 0.45 deg, docs/graph.md
     "Solvers")."""
+    dp, dth, _ = _rounding_differences(flight, name)
+    assert dp < 0.1 * POSITION_TOLERANCE_M and dth < ATTITUDE_TOLERANCE_DEG, (dp, dth)
+
+
+def _rounding_differences(flight, name):
+    """(max position m, max attitude deg) differences between the causal estimate of the
+    samples rounded as MAVLink carries them and the offline causal output; the live graph."""
     _, ref = _offline_causal(flight, name)
-    rows, _ = _stepped(flight, name, _through_mavlink(log_samples(flight)))
+    rows, lg = _stepped(flight, name, _through_mavlink(log_samples(flight)))
     t = np.array([x.t for x in rows])
     i = np.searchsorted(ref.t, t).clip(0, len(ref.t) - 1)
     same = np.abs(ref.t[i] - t) < 1e-6
@@ -123,8 +130,19 @@ def test_stream_rounding_does_not_move_the_causal_estimate(flight, name):
     nav = np.array([x.nav for x in rows])[same]
     dp = geo.lla_diff_to_ned(nav[:, 0:3], ref.lla[i[same]])
     dth = attitude_error_n(quat_to_dcm(nav[:, 6:10]), quat_to_dcm(ref.q_nb[i[same]]))
-    assert np.max(np.linalg.norm(dp, axis=1)) < 0.1 * POSITION_TOLERANCE_M
-    assert np.degrees(np.max(np.linalg.norm(dth, axis=1))) < ATTITUDE_TOLERANCE_DEG
+    return (float(np.max(np.linalg.norm(dp, axis=1))),
+            float(np.degrees(np.max(np.linalg.norm(dth, axis=1)))), lg)
+
+
+def test_stream_rounding_through_the_heading_gate():
+    """Over 90 s of paper_uav the heading becomes observed (its first turn) and the newest
+    keyframes' full relinearisation stops (its gate, docs/graph.md "Solvers"): the rounded
+    stream still moves the causal estimate by less than issue 16's bars, before and after."""
+    dp, dth, lg = _rounding_differences(simulated_log(90.0), "isam2")
+    rr = lg.st.solver.recent
+    checks = rr.calls // rr.skip
+    assert rr.heading_sigma_rad < rr.heading_sigma_max_rad and 0 < rr.extra < checks - 5
+    assert dp < 0.1 * POSITION_TOLERANCE_M and dth < ATTITUDE_TOLERANCE_DEG, (dp, dth)
 
 
 @pytest.mark.parametrize("shift_s", [0.0, 0.002])
