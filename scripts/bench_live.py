@@ -24,6 +24,8 @@ Every figure is of whole processes (``python -m slamnav ...``), as a user runs t
 one plain line per run (latency median / p95 / max, backlog first / second half mean and max,
 packets lost, and run.json ``update_latency_stages``: queued / reorder / estimate), then the
 whole result as JSON. ``--minutes 1 --speeds 1 --estimators ekf,isam2`` is the 1x check.
+``--minutes`` is at most paper_uav's flight (5.7 min); a longer replay (the 30 min flat-backlog
+check, docs/live.md) is run by hand on ``long_flight`` with ``slamnav live`` + ``slamnav replay``.
 """
 
 from __future__ import annotations
@@ -85,6 +87,9 @@ def live_run(log: Path, folder: Path, speed: float, estimator: str = "ekf",
         time.sleep(0.05)
     rp = _slamnav("replay", str(log), "--to", f"udp://127.0.0.1:{port}", "--speed", str(speed))
     r_out, r_err = rp.communicate()
+    if rp.returncode != 0:
+        proc.kill()
+        raise SystemExit(f"slamnav replay {log} failed: {r_err.strip()}")
     _, err = proc.communicate(timeout=600)
     if proc.returncode != 0:
         raise SystemExit(f"slamnav live failed: {err}")
@@ -114,7 +119,9 @@ def simulate(folder: Path, seconds: float) -> Path:
     if out.exists():  # --minutes 1: the same flight as the sweep's minute
         return out
     p = _slamnav("simulate", "paper_uav", "--duration", str(seconds), "--out", str(out))
-    p.communicate()
+    _, err = p.communicate()
+    if p.returncode != 0:  # e.g. --minutes longer than paper_uav's flight (344.7 s)
+        raise SystemExit(f"slamnav simulate paper_uav --duration {seconds:g} failed: {err.strip()}")
     return out
 
 
