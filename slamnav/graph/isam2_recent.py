@@ -25,8 +25,7 @@ from collections import deque
 import gtsam
 import numpy as np
 
-#: state symbols of a keyframe (pose, velocity, bias), see :mod:`.keys`
-_STATE_CHRS = (ord("x"), ord("v"), ord("b"))
+from .keys import STATE_CHRS
 
 
 class RecentRelinearization:
@@ -48,7 +47,7 @@ class RecentRelinearization:
         states: dict[int, list[int]] = {}
         for key in values.keys():
             sym = gtsam.Symbol(key)
-            if sym.chr() in _STATE_CHRS:
+            if sym.chr() in STATE_CHRS:
                 states.setdefault(sym.index(), []).append(key)
             else:
                 self.held.push_back(key)

@@ -8,6 +8,10 @@ import re
 import gtsam
 
 
+#: the symbols of a keyframe's navigation states (pose, velocity, bias)
+STATE_CHRS = (ord("x"), ord("v"), ord("b"))
+
+
 def X(k: int) -> int:
     return gtsam.symbol("x", int(k))
 
